@@ -1,0 +1,30 @@
+"""Typed errors. Each names the problem; the CLI prints the message and exits non-zero."""
+
+
+class HybridtrackError(Exception):
+    """Base of every error this package raises on bad input."""
+
+
+class ScenarioError(HybridtrackError):
+    """A scenario file is missing, unreadable or malformed (names the file and the key)."""
+
+
+class UnknownNameError(HybridtrackError):
+    """An unknown scenario or tracker name; the message lists the valid ones."""
+
+    def __init__(self, kind: str, name: str, valid: list[str]):
+        super().__init__(f"unknown {kind} {name!r}; valid {kind}s: {', '.join(valid)}")
+        self.name = name
+        self.valid = valid
+
+
+class NmeaError(HybridtrackError):
+    """A malformed, truncated or checksum-failing NMEA 0183 sentence."""
+
+
+class PathError(HybridtrackError):
+    """A degenerate path: too few points, repeated points or non-finite values."""
+
+
+class ObservationError(HybridtrackError):
+    """An observation a tracker cannot use: NaN speed or yaw, stale or missing data."""

@@ -1,0 +1,37 @@
+"""World frame: UTM (x = east, y = north, metres) <-> WGS84 (lat, lon in degrees), via pyproj."""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+from pyproj import CRS, Transformer
+
+DEFAULT_UTM_ZONE = 52  # DGIST campus, near 35.70 N, 128.45 E
+DEFAULT_NORTH = True
+
+
+@lru_cache(maxsize=16)
+def _transformers(zone: int, north: bool) -> tuple[Transformer, Transformer]:
+    utm = CRS.from_dict({"proj": "utm", "zone": zone, "south": not north, "ellps": "WGS84"})
+    wgs84 = CRS.from_epsg(4326)
+    fwd = Transformer.from_crs(wgs84, utm, always_xy=True)
+    inv = Transformer.from_crs(utm, wgs84, always_xy=True)
+    return fwd, inv
+
+
+def utm_zone_of(lon: float) -> int:
+    """The standard 6-degree UTM zone number of a longitude (deg)."""
+    return int((lon + 180.0) // 6.0) % 60 + 1
+
+
+def wgs84_to_utm(lat, lon, zone: int = DEFAULT_UTM_ZONE, north: bool = DEFAULT_NORTH):
+    """(lat, lon) in degrees -> (x east, y north) in metres of the given UTM zone."""
+    fwd, _ = _transformers(zone, north)
+    return fwd.transform(lon, lat)
+
+
+def utm_to_wgs84(x, y, zone: int = DEFAULT_UTM_ZONE, north: bool = DEFAULT_NORTH):
+    """(x east, y north) in metres of the given UTM zone -> (lat, lon) in degrees."""
+    _, inv = _transformers(zone, north)
+    lon, lat = inv.transform(x, y)
+    return lat, lon

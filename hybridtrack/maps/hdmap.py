@@ -1,0 +1,209 @@
+"""The HD map: the route (ideal path), lane boundaries with markings, road tags, corridor, speed.
+
+The model is lanelet-shaped so that a Lanelet2 map can be loaded into it: the route is the
+centre line of the driven lanelet sequence, each ``Boundary`` is a lanelet line string with its
+marking (Lanelet2 ``type``/``subtype``: solid, dashed, none), tags are the lanelets' ``subtype``
+(intersection, roundabout, tunnel ...) by station, and the corridor is bounded by the centre line
+(or left road border) and the right road border. Everything is indexed by station ``s`` along the
+route, sampled every ``SAMPLE_SPACING`` metres, so every query is an index lookup.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from hybridtrack.errors import PathError
+from hybridtrack.maps.geometry import SAMPLE_SPACING, Polyline
+
+MARKING_CODES = {"none": 0, "solid": 1, "dashed": 2, "faint": 3}
+MARKING_NAMES = {v: k for k, v in MARKING_CODES.items()}
+ROAD_TAGS = ("normal", "junction", "roundabout", "intersection", "tunnel")
+COMPLEX_TAGS = ("roundabout", "intersection")
+DASH_LINE, DASH_PERIOD = 3.0, 8.0  # [m] Korean urban dashed line: 3 m paint, 5 m gap
+FAINT_LINE, FAINT_PERIOD = 0.8, 6.0  # [m] worn paint: short remnants
+
+
+@dataclass(frozen=True)
+class LaneLayout:
+    """Lanes across the road at a station: ``ego`` counts same-direction lanes from the right curb (1)."""
+
+    width: float  # [m]
+    same_direction: int = 1
+    opposing: int = 1
+    ego: int = 1
+
+    def boundaries(self) -> list[tuple[float, str, str]]:
+        """(lateral offset from the ego-lane centre [m], kind, role) from right to left.
+
+        kind: curb | lane | center; role: curb_right, lane, center, curb_left. The ego lane's own
+        boundaries are those at -width/2 (its right) and +width/2 (its left).
+        """
+        w = self.width
+        right_curb = -(w / 2 + (self.ego - 1) * w)
+        out = []
+        for k in range(self.same_direction + 1):
+            off = right_curb + k * w
+            if k == 0:
+                kind, role = "curb", "curb_right"
+            elif k == self.same_direction:
+                kind, role = ("center", "center") if self.opposing > 0 else ("curb", "curb_left")
+            else:
+                kind, role = "lane", "lane"
+            out.append((off, kind, role))
+        for k in range(1, self.opposing + 1):
+            off = right_curb + (self.same_direction + k) * w
+            kind, role = ("curb", "curb_left") if k == self.opposing else ("lane", "lane")
+            out.append((off, kind, role))
+        return out
+
+    @property
+    def corridor(self) -> tuple[float, float]:
+        """(left, right) margins [m] from the ego-lane centre: the centre line (or left curb) and the curb."""
+        w = self.width
+        right = w / 2 + (self.ego - 1) * w
+        left = w / 2 + (self.same_direction - self.ego) * w
+        return left, right
+
+
+@dataclass
+class Boundary:
+    """A painted (or unpainted) line along the route: a lanelet line string."""
+
+    points: np.ndarray  # (N, 2) [m] UTM
+    s: np.ndarray  # (N,) [m] route station of each vertex
+    marking: np.ndarray  # (N,) uint8, MARKING_CODES
+    kind: str  # curb | lane | center
+    offset: float  # [m] lateral offset from the route
+    role: str = "lane"
+
+    def painted(self) -> np.ndarray:
+        """Per vertex: is paint there (dash pattern and faint wear applied)?"""
+        m = self.marking
+        phase = np.mod(self.s, DASH_PERIOD)
+        faint = np.mod(self.s, FAINT_PERIOD) < FAINT_LINE
+        return (m == 1) | ((m == 2) & (phase < DASH_LINE)) | ((m == 3) & faint)
+
+
+@dataclass(frozen=True)
+class Projection:
+    s: float  # [m] station of the nearest route point
+    lateral: float  # [m] signed offset of the point from the route (+ = left)
+    index: int  # route sample index
+    yaw: float  # [rad] route yaw there
+
+
+@dataclass(frozen=True)
+class RoadInfo:
+    """What the observer reads from the map: the complex flag of SPEC section 4 and why."""
+
+    complex: bool
+    tags_ahead: tuple[str, ...]
+    min_radius_ahead: float  # [m], inf on straights
+
+
+@dataclass
+class HDMap:
+    route: Polyline
+    boundaries: list[Boundary]
+    corridor_left: np.ndarray  # (N,) [m] margin from the route to the left limit
+    corridor_right: np.ndarray  # (N,) [m] margin from the route to the right limit (positive)
+    lane_width: np.ndarray  # (N,) [m] width of the ego lane
+    tags: dict[str, np.ndarray]  # tag -> (N,) bool
+    speed_limit: np.ndarray  # (N,) [m/s]
+    complex_preview: float = 20.0  # [m] SPEC section 4
+    complex_radius: float = 30.0  # [m] R_complex
+    _complex: np.ndarray | None = field(default=None, repr=False)
+
+    def __post_init__(self):
+        n = len(self.route.s)
+        for name in ("corridor_left", "corridor_right", "lane_width", "speed_limit"):
+            if len(getattr(self, name)) != n:
+                raise ValueError(f"HDMap.{name} must have one value per route sample ({n})")
+        self._complex = self._complex_flags()
+
+    # --- indexing ---
+    @property
+    def length(self) -> float:
+        return self.route.length
+
+    def index(self, s: float) -> int:
+        return min(max(round(s / SAMPLE_SPACING), 0), len(self.route.s) - 1)
+
+    # --- projection onto the route ---
+    def project(self, x: float, y: float, s_hint: float | None = None, window: float = 8.0) -> Projection:
+        """Nearest route point to (x, y): a local search around s_hint, or over the whole route."""
+        r = self.route
+        if s_hint is None:
+            i = int(np.argmin((r.x - x) ** 2 + (r.y - y) ** 2))
+        else:
+            c = self.index(s_hint)
+            k = int(window / SAMPLE_SPACING)
+            lo, hi = max(0, c - k), min(len(r.s), c + k + 1)
+            d2 = (r.x[lo:hi] - x) ** 2 + (r.y[lo:hi] - y) ** 2
+            i = lo + int(np.argmin(d2))
+        i = int(i)
+        dx, dy = x - float(r.x[i]), y - float(r.y[i])
+        c, sn = math.cos(r.yaw[i]), math.sin(r.yaw[i])
+        along = dx * c + dy * sn
+        lateral = -dx * sn + dy * c
+        s = min(max(float(r.s[i] + along), 0.0), r.length)
+        return Projection(s=s, lateral=float(lateral), index=i, yaw=float(r.yaw[i]))
+
+    def project_many(self, points: np.ndarray, s_hints: np.ndarray, window: float = 8.0):
+        """Vectorised local projection of points (N, 2) near stations s_hints (N,).
+
+        Returns (s, lateral, index) arrays.
+        """
+        r = self.route
+        k = int(window / SAMPLE_SPACING)
+        centre = np.rint(np.asarray(s_hints) / SAMPLE_SPACING).astype(int)
+        cand = np.minimum(np.maximum(centre[:, None] + np.arange(-k, k + 1)[None, :], 0), len(r.s) - 1)
+        d2 = (r.x[cand] - points[:, :1]) ** 2 + (r.y[cand] - points[:, 1:2]) ** 2
+        i = cand[np.arange(len(points)), np.argmin(d2, axis=1)]
+        dx, dy = points[:, 0] - r.x[i], points[:, 1] - r.y[i]
+        c, sn = np.cos(r.yaw[i]), np.sin(r.yaw[i])
+        s = np.minimum(np.maximum(r.s[i] + dx * c + dy * sn, 0.0), r.length)
+        return s, -dx * sn + dy * c, i
+
+    # --- queries of the system ---
+    def global_path(self, s: float, n: int = 30, spacing: float = 1.0) -> np.ndarray:
+        """The paper's global path: n points every ``spacing`` m along the route from station s (UTM)."""
+        r = self.route
+        stations = np.clip(s + spacing * np.arange(n), 0.0, r.length)
+        if stations[-1] - stations[0] < spacing:
+            raise PathError(f"no global path: station {s:.1f} m is at the end of the route")
+        return np.column_stack([np.interp(stations, r.s, r.x), np.interp(stations, r.s, r.y)])
+
+    def road_info(self, s: float) -> RoadInfo:
+        i = self.index(s)
+        j = self.index(s + self.complex_preview)
+        tags = tuple(t for t in COMPLEX_TAGS + ("junction", "tunnel") if self.tags[t][i : j + 1].any())
+        kmax = float(np.max(np.abs(self.route.kappa[i : j + 1])))
+        radius = 1.0 / kmax if kmax > 0 else float("inf")
+        return RoadInfo(complex=bool(self._complex[i]), tags_ahead=tags, min_radius_ahead=radius)
+
+    def is_complex(self, s: float) -> bool:
+        return bool(self._complex[self.index(s)])
+
+    def corridor(self, s: float) -> tuple[float, float]:
+        i = self.index(s)
+        return float(self.corridor_left[i]), float(self.corridor_right[i])
+
+    def corridor_lines(self) -> tuple[np.ndarray, np.ndarray]:
+        """The corridor's left and right limits as (N, 2) UTM polylines."""
+        return self.route.offset(self.corridor_left), self.route.offset(-self.corridor_right)
+
+    def _complex_flags(self) -> np.ndarray:
+        n = len(self.route.s)
+        k = int(round(self.complex_preview / SAMPLE_SPACING))
+        flag = np.zeros(n, dtype=bool)
+        for t in COMPLEX_TAGS:
+            flag |= self.tags[t]
+        flag |= np.abs(self.route.kappa) > 1.0 / self.complex_radius
+        # look ahead: flag[i] = any(flag[i : i + k + 1]) via a reversed running window
+        padded = np.concatenate([flag, np.zeros(k, dtype=bool)]).astype(np.int32)
+        csum = np.concatenate([[0], np.cumsum(padded)])
+        return (csum[np.arange(n) + k + 1] - csum[np.arange(n)]) > 0

@@ -1,0 +1,395 @@
+"""Scenarios as YAML data files: road, lanes, markings, tags, GNSS zones, speed profile, start.
+
+A file given by path works exactly like a built-in (``hybridtrack/maps/scenarios/*.yaml``).
+Every key is checked; an error names the file, the key and the problem. See
+``docs/scenarios.md`` for the format.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from hybridtrack.errors import ScenarioError, UnknownNameError
+from hybridtrack.geo import DEFAULT_UTM_ZONE, wgs84_to_utm
+from hybridtrack.maps.geometry import SAMPLE_SPACING, Segment, integrate
+from hybridtrack.maps.hdmap import MARKING_CODES, ROAD_TAGS, Boundary, HDMap, LaneLayout
+from hybridtrack.units import kmh_to_mps
+
+GNSS_QUALITIES = (0, 1, 2, 4, 5)  # GGA fix quality: none, GPS, DGPS, RTK fixed, RTK float
+MARKING_WHICH = ("all", "left", "right", "center", "curb_right", "curb_left", "lane")
+
+
+@dataclass(frozen=True)
+class Zone:
+    start: float  # [m] station
+    end: float  # [m] station
+
+
+@dataclass(frozen=True)
+class GnssZone(Zone):
+    """A stretch of degraded GNSS: the receiver reports ``quality`` and ``hdop``, drifts or freezes."""
+
+    quality: int = 1
+    hdop: float = 5.0
+    drift: float = 0.3  # [m/s] random-walk speed of the position error inside the zone
+    freeze: bool = False  # the receiver repeats its last position
+
+
+@dataclass(frozen=True)
+class Start:
+    s: float = 0.0  # [m] station of the rear axle
+    lateral: float = 0.0  # [m] offset from the ideal path (+ = left)
+    yaw: float = 0.0  # [rad] relative to the path
+    speed: float | None = None  # [m/s]; None = the speed profile there
+
+
+@dataclass
+class Scenario:
+    name: str
+    description: str
+    source: str  # file it came from
+    hdmap: HDMap
+    gnss_zones: list[GnssZone]
+    start: Start
+    utm_zone: int = DEFAULT_UTM_ZONE
+    bank: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (N,) [rad] road bank angle
+    parts: list[tuple[str, float, float]] = field(default_factory=list)  # (name, start s, end s)
+
+    def speed_at(self, s: float) -> float:
+        return float(self.hdmap.speed_limit[self.hdmap.index(s)])
+
+    def gnss_zone_at(self, s: float) -> GnssZone | None:
+        for z in self.gnss_zones:
+            if z.start <= s < z.end:
+                return z
+        return None
+
+
+# ---------------------------------------------------------------------------------------------
+# validation helpers
+
+
+class _Checker:
+    def __init__(self, source: str):
+        self.source = source
+
+    def fail(self, key: str, problem: str):
+        raise ScenarioError(f"scenario file {self.source}: key '{key}': {problem}")
+
+    def mapping(self, value: Any, key: str, required: set[str], optional: set[str]) -> dict:
+        if not isinstance(value, dict):
+            self.fail(key, f"must be a mapping, got {type(value).__name__}")
+        unknown = set(value) - required - optional
+        if unknown:
+            valid = ", ".join(sorted(required | optional))
+            self.fail(f"{key}.{sorted(unknown)[0]}" if key else sorted(unknown)[0],
+                      f"unknown key (valid keys: {valid})")
+        missing = required - set(value)
+        if missing:
+            self.fail(f"{key}.{sorted(missing)[0]}" if key else sorted(missing)[0], "missing required key")
+        return value
+
+    def number(self, d: dict, name: str, key: str, *, default=None, positive=False, nonneg=False,
+               integer=False, lo=None, hi=None) -> float:
+        full = f"{key}.{name}" if key else name
+        if name not in d:
+            if default is None:
+                self.fail(full, "missing required key")
+            return default
+        v = d[name]
+        if isinstance(v, bool) or not isinstance(v, int | float):
+            self.fail(full, f"must be a number, got {v!r}")
+        if not math.isfinite(v):
+            self.fail(full, f"must be finite, got {v!r}")
+        if integer and int(v) != v:
+            self.fail(full, f"must be an integer, got {v!r}")
+        if positive and v <= 0:
+            what = "radius" if name == "radius" else "value"
+            self.fail(full, f"must be > 0, got {v!r} (a {what} cannot be zero or negative)")
+        if nonneg and v < 0:
+            self.fail(full, f"must be >= 0, got {v!r}")
+        if lo is not None and v < lo:
+            self.fail(full, f"must be >= {lo}, got {v!r}")
+        if hi is not None and v > hi:
+            self.fail(full, f"must be <= {hi}, got {v!r}")
+        return int(v) if integer else float(v)
+
+    def choice(self, d: dict, name: str, key: str, options, default=None):
+        full = f"{key}.{name}" if key else name
+        v = d.get(name, default)
+        if v is None:
+            self.fail(full, "missing required key")
+        if v not in options:
+            self.fail(full, f"must be one of {', '.join(map(str, options))}, got {v!r}")
+        return v
+
+    def zones(self, d: dict, name: str, fields: set[str], required: set[str] | None = None) -> list[dict]:
+        items = d.get(name, [])
+        if not isinstance(items, list):
+            self.fail(name, f"must be a list, got {type(items).__name__}")
+        out = []
+        for i, z in enumerate(items):
+            key = f"{name}[{i}]"
+            self.mapping(z, key, (required or set()) | {"from", "to"}, fields)
+            a = self.number(z, "from", key, nonneg=True)
+            b = self.number(z, "to", key, nonneg=True)
+            if b <= a:
+                self.fail(f"{key}.to", f"must be greater than 'from' ({a}), got {b}")
+            out.append(z)
+        return out
+
+
+# ---------------------------------------------------------------------------------------------
+# loading
+
+_TOP_KEYS = {"name", "description", "origin", "lanes", "layout", "road", "markings", "tags", "corridor",
+             "gnss", "speed", "start", "bank", "parts"}
+
+
+def builtin_names() -> list[str]:
+    folder = resources.files("hybridtrack.maps") / "scenarios"
+    names = [p.name[:-5] for p in folder.iterdir() if p.name.endswith(".yaml")]
+    order = ["straight", "slight_curve", "steep_curve", "junctions", "roundabout", "intersection",
+             "tunnel", "circuit", "shuttle"]
+    return sorted(names, key=lambda n: (order.index(n) if n in order else len(order), n))
+
+
+def _read(name_or_path: str) -> tuple[dict, str]:
+    path = Path(name_or_path)
+    if name_or_path in builtin_names():
+        ref = resources.files("hybridtrack.maps") / "scenarios" / f"{name_or_path}.yaml"
+        text, source = ref.read_text(encoding="utf-8"), f"{name_or_path}.yaml (built-in)"
+    elif path.suffix in (".yaml", ".yml") or path.exists() or "/" in name_or_path:
+        if not path.is_file():
+            raise ScenarioError(f"scenario file {name_or_path}: no such file")
+        try:
+            text = path.read_text(encoding="utf-8")
+        except OSError as exc:
+            raise ScenarioError(f"scenario file {name_or_path}: cannot be read ({exc.strerror})") from exc
+        source = str(path)
+    else:
+        raise UnknownNameError("scenario", name_or_path, builtin_names())
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ScenarioError(f"scenario file {source}: not valid YAML ({exc})") from exc
+    if not isinstance(data, dict):
+        raise ScenarioError(f"scenario file {source}: the top level must be a mapping of keys")
+    return data, source
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """Load a built-in scenario by name, or a scenario file by path."""
+    data, source = _read(str(name_or_path))
+    return _build(data, source)
+
+
+def _segments(chk: _Checker, road: Any) -> list[Segment]:
+    if not isinstance(road, list) or not road:
+        chk.fail("road", "must be a non-empty list of segments (the road is empty)")
+    segs = []
+    for i, seg in enumerate(road):
+        key = f"road[{i}]"
+        if not isinstance(seg, dict):
+            chk.fail(key, "must be a mapping with a 'type'")
+        kind = chk.choice(seg, "type", key, ("straight", "arc", "clothoid"))
+        if kind == "straight":
+            chk.mapping(seg, key, {"type", "length"}, set())
+            segs.append(Segment.straight(chk.number(seg, "length", key, positive=True)))
+        elif kind == "arc":
+            chk.mapping(seg, key, {"type", "radius", "angle_deg", "turn"}, set())
+            radius = chk.number(seg, "radius", key, positive=True)
+            angle = chk.number(seg, "angle_deg", key, positive=True)
+            turn = chk.choice(seg, "turn", key, ("left", "right"))
+            segs.append(Segment.arc(radius, math.radians(angle), turn))
+        else:
+            chk.mapping(seg, key, {"type", "length", "curvature_start", "curvature_end"}, set())
+            length = chk.number(seg, "length", key, positive=True)
+            k0 = chk.number(seg, "curvature_start", key, lo=-1.0, hi=1.0)
+            k1 = chk.number(seg, "curvature_end", key, lo=-1.0, hi=1.0)
+            segs.append(Segment.clothoid(length, k0, k1))
+    return segs
+
+
+def _layout(chk: _Checker, d: Any, key: str) -> LaneLayout:
+    extra = {"from", "to"} if key.startswith("layout") else set()
+    chk.mapping(d, key, {"width"}, {"same_direction", "opposing", "ego"} | extra)
+    width = chk.number(d, "width", key, positive=True, hi=10.0)
+    same = chk.number(d, "same_direction", key, default=1, integer=True)
+    if same < 1:
+        chk.fail(f"{key}.same_direction", f"lane count must be at least 1, got {same}")
+    opp = chk.number(d, "opposing", key, default=1, integer=True, nonneg=True)
+    ego = chk.number(d, "ego", key, default=1, integer=True)
+    if not 1 <= ego <= same:
+        chk.fail(f"{key}.ego", f"must be between 1 (rightmost) and same_direction ({same}), got {ego}")
+    return LaneLayout(width=width, same_direction=same, opposing=opp, ego=ego)
+
+
+def _flatten_parts(chk: _Checker, data: dict) -> dict:
+    """A scenario made of other scenarios: their roads chained, their zones shifted along."""
+    parts = data["parts"]
+    if not isinstance(parts, list) or not parts:
+        chk.fail("parts", "must be a non-empty list of scenario names or files")
+    merged: dict[str, Any] = {k: [] for k in ("road", "layout", "markings", "tags", "corridor", "gnss",
+                                              "speed", "bank")}
+    merged["part_names"] = []
+    offset = 0.0
+    for i, part in enumerate(parts):
+        if not isinstance(part, str):
+            chk.fail(f"parts[{i}]", f"must be a scenario name or file, got {part!r}")
+        sub, sub_source = _read(part)
+        if "parts" in sub:
+            chk.fail(f"parts[{i}]", f"{part} is itself made of parts; nest one level only")
+        sub_chk = _Checker(sub_source)
+        sub_chk.mapping(sub, "", {"name", "origin", "road", "lanes"}, _TOP_KEYS - {"parts"})
+        length = sum(s.length for s in _segments(sub_chk, sub["road"]))
+        merged["road"].extend(sub["road"])
+        merged["layout"].append({**sub["lanes"], "from": offset, "to": offset + length})
+        for name in ("markings", "tags", "corridor", "gnss", "bank", "layout"):
+            for z in sub.get(name, []):
+                merged[name].append({**z, "from": z["from"] + offset, "to": z["to"] + offset})
+        for z in sub.get("speed", []):
+            merged["speed"].append({**z, "from": z["from"] + offset})
+        merged["part_names"].append((sub["name"], offset, offset + length))
+        offset += length
+    first = _read(parts[0])[0]
+    merged["lanes"] = first["lanes"]
+    return merged
+
+
+def _build(data: dict, source: str) -> Scenario:
+    chk = _Checker(source)
+    if "parts" in data:
+        chk.mapping(data, "", {"name", "origin", "parts"}, {"description", "start"})
+        data = {**data, **_flatten_parts(chk, data)}
+    else:
+        chk.mapping(data, "", {"name", "origin", "road", "lanes"}, _TOP_KEYS - {"parts"})
+    name = data["name"]
+    if not isinstance(name, str) or not name:
+        chk.fail("name", "must be a non-empty string")
+    origin = chk.mapping(data["origin"], "origin", {"lat", "lon", "heading_deg"}, {"utm_zone"})
+    lat = chk.number(origin, "lat", "origin", lo=-80.0, hi=84.0)
+    lon = chk.number(origin, "lon", "origin", lo=-180.0, hi=180.0)
+    heading = math.radians(chk.number(origin, "heading_deg", "origin"))
+    zone = chk.number(origin, "utm_zone", "origin", default=DEFAULT_UTM_ZONE, integer=True, lo=1, hi=60)
+    x0, y0 = wgs84_to_utm(lat, lon, zone)
+
+    segs = _segments(chk, data["road"])
+    route = integrate(segs, x0, y0, heading)
+    n = len(route.s)
+    s = route.s
+
+    def span(z):
+        return (s >= z["from"]) & (s < z["to"])
+
+    # lanes: one default layout, overridden by layout zones
+    base = _layout(chk, data["lanes"], "lanes")
+    layout_idx = np.zeros(n, dtype=int)
+    layouts = [base]
+    for i, z in enumerate(chk.zones(data, "layout", {"width", "same_direction", "opposing", "ego"}, {"width"})):
+        layouts.append(_layout(chk, z, f"layout[{i}]"))
+        layout_idx[span(z)] = len(layouts) - 1
+
+    lane_width = np.array([layouts[k].width for k in layout_idx])
+    corridor_left = np.array([layouts[k].corridor[0] for k in layout_idx])
+    corridor_right = np.array([layouts[k].corridor[1] for k in layout_idx])
+    for i, z in enumerate(chk.zones(data, "corridor", {"left", "right"}, {"left", "right"})):
+        key = f"corridor[{i}]"
+        m = span(z)
+        corridor_left[m] = chk.number(z, "left", key, positive=True)
+        corridor_right[m] = chk.number(z, "right", key, positive=True)
+
+    # boundaries per run of constant layout, with default markings
+    marking_zones = chk.zones(data, "markings", {"which", "type"}, {"type"})
+    for i, z in enumerate(marking_zones):
+        chk.choice(z, "type", f"markings[{i}]", tuple(MARKING_CODES))
+        chk.choice(z, "which", f"markings[{i}]", MARKING_WHICH, default="all")
+    boundaries: list[Boundary] = []
+    change = np.flatnonzero(np.diff(layout_idx)) + 1
+    runs = np.split(np.arange(n), change)
+    for run in runs:
+        lay = layouts[layout_idx[run[0]]]
+        # extend each run by one sample so consecutive runs of the same boundary join
+        idx = run if run[-1] == n - 1 else np.append(run, run[-1] + 1)
+        for off, kind, role in lay.boundaries():
+            default = "dashed" if kind == "lane" else "solid"
+            marking = np.full(len(idx), MARKING_CODES[default], dtype=np.uint8)
+            for z in marking_zones:
+                if _selects(z.get("which", "all"), off, kind, role, lay.width):
+                    m = (s[idx] >= z["from"]) & (s[idx] < z["to"])
+                    marking[m] = MARKING_CODES[z["type"]]
+            pts = np.column_stack([route.x[idx] - off * np.sin(route.yaw[idx]),
+                                   route.y[idx] + off * np.cos(route.yaw[idx])])
+            boundaries.append(Boundary(points=pts, s=s[idx], marking=marking, kind=kind, offset=off, role=role))
+
+    tags = {t: np.zeros(n, dtype=bool) for t in ROAD_TAGS}
+    for i, z in enumerate(chk.zones(data, "tags", {"tag"}, {"tag"})):
+        tags[chk.choice(z, "tag", f"tags[{i}]", ROAD_TAGS)][span(z)] = True
+
+    speed = data.get("speed")
+    if not isinstance(speed, list) or not speed:
+        chk.fail("speed", "must be a non-empty list of {from, kmh}")
+    speed_limit = np.full(n, np.nan)
+    for i, z in enumerate(sorted(speed, key=lambda z: z.get("from", 0) if isinstance(z, dict) else 0)):
+        key = f"speed[{i}]"
+        chk.mapping(z, key, {"from", "kmh"}, set())
+        a = chk.number(z, "from", key, nonneg=True)
+        speed_limit[s >= a] = kmh_to_mps(chk.number(z, "kmh", key, positive=True, hi=160.0))
+    if np.isnan(speed_limit[0]):
+        chk.fail("speed[0].from", "the speed profile must start at station 0")
+
+    bank = np.zeros(n)
+    for i, z in enumerate(chk.zones(data, "bank", {"deg"}, {"deg"})):
+        bank[span(z)] = math.radians(chk.number(z, "deg", f"bank[{i}]", lo=-20.0, hi=20.0))
+
+    gnss = []
+    for i, z in enumerate(chk.zones(data, "gnss", {"quality", "hdop", "drift", "freeze"}, {"quality", "hdop"})):
+        key = f"gnss[{i}]"
+        gnss.append(GnssZone(
+            start=z["from"], end=z["to"],
+            quality=chk.choice(z, "quality", key, GNSS_QUALITIES),
+            hdop=chk.number(z, "hdop", key, positive=True, hi=99.0),
+            drift=chk.number(z, "drift", key, default=0.3, nonneg=True),
+            freeze=bool(z.get("freeze", False)),
+        ))
+
+    st = data.get("start", {})
+    chk.mapping(st, "start", set(), {"s", "lateral", "yaw_deg", "kmh"})
+    start = Start(
+        s=chk.number(st, "s", "start", default=0.0, nonneg=True, hi=route.length - 1.0),
+        lateral=chk.number(st, "lateral", "start", default=0.0, lo=-3.0, hi=3.0),
+        yaw=math.radians(chk.number(st, "yaw_deg", "start", default=0.0, lo=-45.0, hi=45.0)),
+        speed=kmh_to_mps(st["kmh"]) if "kmh" in st else None,
+    )
+    if "kmh" in st:
+        chk.number(st, "kmh", "start", nonneg=True, hi=160.0)
+
+    hdmap = HDMap(route=route, boundaries=boundaries, corridor_left=corridor_left,
+                  corridor_right=corridor_right, lane_width=lane_width, tags=tags, speed_limit=speed_limit)
+    desc = data.get("description", "")
+    return Scenario(name=name, description=str(desc), source=source, hdmap=hdmap, gnss_zones=gnss,
+                    start=start, utm_zone=zone, bank=bank, parts=data.get("part_names", []))
+
+
+def _selects(which: str, offset: float, kind: str, role: str, width: float) -> bool:
+    if which == "all":
+        return True
+    if which == "left":
+        return abs(offset - width / 2) < 1e-6
+    if which == "right":
+        return abs(offset + width / 2) < 1e-6
+    if which == "center":
+        return kind == "center"
+    if which == "lane":
+        return kind == "lane"
+    return role == which
+
+
+__all__ = ["SAMPLE_SPACING", "GnssZone", "Scenario", "Start", "builtin_names", "load_scenario"]

@@ -1,0 +1,207 @@
+"""Camera (Logitech Brio class): pinhole model from the mount, and the oracle lane segmentation.
+
+Frames: the vehicle frame is x forward, y left, z up at the rear-axle centre on the ground; the
+camera frame is the computer-vision one (x right, y down, z along the optical axis). Image:
+CULane geometry, 1640 x 590, u to the right, v down.
+
+The oracle renders the label image a perfect ENet-SAD would give (0 background, 1..4 =
+left-left, left, right, right-right lane line) from the HD map, with optional fault models:
+occluding vehicles, frame dropouts and false blobs. Markings absent in the map are absent here.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from hybridtrack.maps.hdmap import HDMap
+from hybridtrack.vehicle.params import VehicleParams
+
+IMAGE_WIDTH, IMAGE_HEIGHT = 1640, 590  # CULane
+
+
+@dataclass(frozen=True)
+class CameraModel:
+    width: int = IMAGE_WIDTH  # [px]
+    height: int = IMAGE_HEIGHT  # [px]
+    hfov: float = math.radians(90.0)  # [rad] horizontal field of view (Brio, paper Table 1)
+    x: float = 1.47  # [m] ahead of the rear axle (2.13 m behind the bumper on the Ioniq)
+    y: float = 0.0  # [m]
+    height_m: float = 1.55  # [m] above the ground
+    pitch: float = math.radians(2.0)  # [rad] optical axis below the horizon
+
+    @staticmethod
+    def from_vehicle(params: VehicleParams, pitch: float = math.radians(2.0)) -> CameraModel:
+        return CameraModel(x=params.camera_x, height_m=params.camera_height, pitch=pitch)
+
+    @property
+    def fx(self) -> float:
+        return (self.width / 2.0) / math.tan(self.hfov / 2.0)
+
+    @property
+    def K(self) -> np.ndarray:  # noqa: N802 - the usual name
+        f = self.fx
+        return np.array([[f, 0.0, (self.width - 1) / 2.0], [0.0, f, (self.height - 1) / 2.0], [0.0, 0.0, 1.0]])
+
+    @property
+    def R(self) -> np.ndarray:  # noqa: N802
+        """Rotation vehicle -> camera (rows: the camera axes in the vehicle frame)."""
+        c, s = math.cos(self.pitch), math.sin(self.pitch)
+        return np.array([[0.0, -1.0, 0.0], [-s, 0.0, -c], [c, 0.0, -s]])
+
+    @property
+    def position(self) -> np.ndarray:
+        return np.array([self.x, self.y, self.height_m])
+
+    def vehicle_to_camera(self, pts: np.ndarray) -> np.ndarray:
+        """(N, 3) vehicle-frame points -> (N, 3) camera-frame points."""
+        return (pts - self.position) @ self.R.T
+
+    def ground_to_image(self, xy: np.ndarray) -> np.ndarray:
+        """(N, 2) ground points (vehicle frame, z = 0) -> (N, 2) pixels (u, v); NaN behind the camera."""
+        xy = np.atleast_2d(np.asarray(xy, dtype=float))
+        pc = self.vehicle_to_camera(np.column_stack([xy, np.zeros(len(xy))]))
+        z = pc[:, 2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            uv = (pc @ self.K.T)[:, :2] / z[:, None]
+        uv[z <= 1e-6] = np.nan
+        return uv
+
+    def image_to_ground(self, uv: np.ndarray) -> np.ndarray:
+        """(N, 2) pixels -> (N, 2) ground points (vehicle frame); NaN above the horizon."""
+        uv = np.atleast_2d(np.asarray(uv, dtype=float))
+        rays_c = np.column_stack([uv, np.ones(len(uv))]) @ np.linalg.inv(self.K).T
+        rays_v = rays_c @ self.R  # camera -> vehicle (R is orthonormal)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            lam = -self.height_m / rays_v[:, 2]
+        pts = self.position + lam[:, None] * rays_v
+        pts[(rays_v[:, 2] >= -1e-9) | ~np.isfinite(lam)] = np.nan
+        return pts[:, :2]
+
+    def ground_homography(self) -> np.ndarray:
+        """H with [u, v, 1]^T ~ H [x, y, 1]^T for ground points (vehicle frame, metres)."""
+        r = self.R
+        t = -r @ self.position
+        return self.K @ np.column_stack([r[:, 0], r[:, 1], t])
+
+
+@dataclass(frozen=True)
+class CameraFaults:
+    """Fault models of the oracle segmentation; probabilities per frame."""
+
+    dropout: float = 0.02  # a frame that never arrives
+    occlusion: float = 0.15  # a vehicle ahead hides part of the lines
+    false_blob: float = 0.05  # a spurious blob of a lane label
+
+    @staticmethod
+    def none() -> CameraFaults:
+        return CameraFaults(0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class LaneFrame:
+    stamp: float  # [s] exposure time
+    labels: np.ndarray | None  # (590, 1640) uint8, None for a dropped frame
+    lines_visible: int  # how many of the four label slots have paint in view
+
+
+class OracleSegmenter:
+    """Renders the label image of the lane lines seen from a vehicle pose, from the HD map."""
+
+    def __init__(self, camera: CameraModel, hdmap: HDMap, faults: CameraFaults | None = None,
+                 rng: np.random.Generator | None = None, paint_width: float = 0.15, min_px: float = 5.0,
+                 max_range: float = 60.0):
+        self.camera = camera
+        self.hdmap = hdmap
+        self.faults = faults or CameraFaults.none()
+        if (self.faults.dropout or self.faults.occlusion or self.faults.false_blob) and rng is None:
+            raise ValueError("camera fault models need a seeded numpy Generator")
+        self.rng = rng
+        self.paint_width = paint_width  # [m]
+        self.min_px = min_px  # [px] thinnest line drawn (the network's output is never thinner)
+        self.max_range = max_range  # [m]
+        self._painted = [b.painted() for b in hdmap.boundaries]
+
+    def labels_for(self, s: float, lateral: float) -> dict[int, int]:
+        """Boundary index -> CULane label (1..4) for a vehicle at station s, offset ``lateral``."""
+        left, right = [], []
+        for i, b in enumerate(self.hdmap.boundaries):
+            if b.s[0] > s + self.max_range or b.s[-1] < s:
+                continue
+            if b.s[0] > s + 5.0:  # starts ahead (a layout change): it belongs to the road ahead
+                continue
+            d = b.offset - lateral
+            (left if d > 0 else right).append((abs(d), i))
+        out = {}
+        for label, (_, i) in zip((2, 1), sorted(left), strict=False):
+            out[i] = label
+        for label, (_, i) in zip((3, 4), sorted(right), strict=False):
+            out[i] = label
+        return out
+
+    def render(self, t: float, x: float, y: float, yaw: float, s: float, lateral: float) -> LaneFrame:
+        cam = self.camera
+        if self.rng is not None and self.rng.random() < self.faults.dropout:
+            return LaneFrame(stamp=t, labels=None, lines_visible=0)
+        img = np.zeros((cam.height, cam.width), dtype=np.uint8)
+        c, sn = math.cos(yaw), math.sin(yaw)
+        visible = set()
+        for i, label in self.labels_for(s, lateral).items():
+            b = self.hdmap.boundaries[i]
+            lo, hi = np.searchsorted(b.s, [s - 2.0, s + self.max_range])
+            if hi - lo < 2:
+                continue
+            dx, dy = b.points[lo:hi, 0] - x, b.points[lo:hi, 1] - y
+            vx, vy = c * dx + sn * dy, -sn * dx + c * dy
+            paint = self._painted[i][lo:hi] & (vx > cam.x + 1.0)
+            if not paint.any():
+                continue
+            polys = self._strips(vx, vy, paint)
+            if polys:
+                cv2.fillPoly(img, polys, int(label))
+                visible.add(label)
+        if self.rng is not None:
+            self._apply_faults(img)
+        return LaneFrame(stamp=t, labels=img, lines_visible=len(visible))
+
+    def _strips(self, vx: np.ndarray, vy: np.ndarray, paint: np.ndarray) -> list[np.ndarray]:
+        cam = self.camera
+        tx, ty = np.gradient(vx), np.gradient(vy)
+        norm = np.hypot(tx, ty)
+        norm[norm == 0] = 1.0
+        nx, ny = -ty / norm, tx / norm
+        dist = np.maximum(vx - cam.x, 0.1)
+        half = 0.5 * np.maximum(self.paint_width, self.min_px * dist / cam.fx)
+        left = np.column_stack([vx + half * nx, vy + half * ny])
+        right = np.column_stack([vx - half * nx, vy - half * ny])
+        uv_l, uv_r = cam.ground_to_image(left), cam.ground_to_image(right)
+        edges = np.flatnonzero(np.diff(np.concatenate([[0], paint.astype(np.int8), [0]])))
+        polys = []
+        for a, b in zip(edges[::2], edges[1::2], strict=True):
+            if b - a < 2:
+                continue
+            poly = np.vstack([uv_l[a:b], uv_r[a:b][::-1]])
+            if np.isfinite(poly).all():
+                polys.append(np.round(poly).astype(np.int32))
+        return polys
+
+    def _apply_faults(self, img: np.ndarray) -> None:
+        rng, f, cam = self.rng, self.faults, self.camera
+        if rng.random() < f.occlusion:
+            # a car 1.8 m wide, 1.5 m high, 8-30 m ahead in a neighbouring lane or ours
+            dist = rng.uniform(8.0, 30.0)
+            lat = rng.choice([-3.5, 0.0, 3.5])
+            corners = cam.ground_to_image(np.array([[dist + cam.x, lat + 0.9], [dist + cam.x, lat - 0.9]]))
+            if np.isfinite(corners).all():
+                u0, u1 = int(min(corners[:, 0])), int(max(corners[:, 0]))
+                v_bottom = int(corners[0, 1])
+                v_top = int(v_bottom - 1.5 * cam.fx / dist)
+                img[max(v_top, 0) : max(v_bottom, 0), max(u0, 0) : max(u1, 0)] = 0
+        if rng.random() < f.false_blob:
+            u = int(rng.uniform(0, cam.width))
+            v = int(rng.uniform(cam.height * 0.55, cam.height))
+            cv2.ellipse(img, (u, v), (int(rng.uniform(10, 40)), int(rng.uniform(5, 20))), 0.0, 0.0, 360.0,
+                        int(rng.integers(1, 5)), -1)

@@ -1,0 +1,44 @@
+"""Longitudinal control: follow the scenario's speed profile, braking ahead of slower zones."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from hybridtrack.maps.geometry import SAMPLE_SPACING
+
+
+@dataclass(frozen=True)
+class SpeedControllerParams:
+    time_constant: float = 1.5  # [s] speed error closes with gain 1 / tau
+    max_accel: float = 1.5  # [m/s^2] comfortable
+    max_brake: float = 2.5  # [m/s^2] comfortable
+    preview_brake: float = 1.2  # [m/s^2] planned deceleration toward a lower limit ahead
+    mrm_decel: float = 2.0  # [m/s^2] minimal-risk stop
+
+
+class SpeedController:
+    def __init__(self, speed_limit: np.ndarray, params: SpeedControllerParams | None = None):
+        self.p = params or SpeedControllerParams()
+        # a profile that respects braking distance: v(s)^2 <= v_lim(s')^2 + 2 a (s' - s) for s' > s
+        v2 = speed_limit.astype(float) ** 2
+        out = v2.copy()
+        step = 2.0 * self.p.preview_brake * SAMPLE_SPACING
+        for i in range(len(out) - 2, -1, -1):
+            out[i] = min(out[i], out[i + 1] + step)
+        self.profile = np.sqrt(out)
+
+    def target(self, s: float) -> float:
+        i = int(np.clip(round(s / SAMPLE_SPACING), 0, len(self.profile) - 1))
+        return float(self.profile[i])
+
+    def accel(self, s: float, v: float) -> float:
+        a = (self.target(s) - v) / self.p.time_constant
+        return min(max(a, -self.p.max_brake), self.p.max_accel)
+
+    def stop_accel(self, v: float) -> float:
+        return -self.p.mrm_decel if v > 0.05 else -min(v / 0.1, self.p.mrm_decel) if v > 0 else 0.0
+
+
+__all__ = ["SpeedController", "SpeedControllerParams"]

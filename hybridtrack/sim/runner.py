@@ -1,0 +1,135 @@
+"""Runs with their reference: ``run_one`` for ``hybridtrack sim``, ``run_bench`` for ``hybridtrack bench``.
+
+Every tracker is judged against the reference driver on the same scenario and seed: the
+reference drives once, with every other tracker in shadow mode (shadow RMSE(steer)), then each
+tracker drives on its own (RMSE(steer) against the reference's steering at the same station).
+The bench spreads these runs over a process pool.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from hybridtrack.errors import UnknownNameError
+from hybridtrack.maps.scenario import load_scenario
+from hybridtrack.metrics import summarize
+from hybridtrack.sim.result import SimResult
+from hybridtrack.sim.simulator import simulate
+from hybridtrack.trackers.base import tracker_names
+
+REFERENCE = "reference"
+
+
+@dataclass(frozen=True)
+class ReferenceSteer:
+    """The reference driver's commands by station: what RMSE(steer) compares against."""
+
+    s: np.ndarray
+    steer: np.ndarray
+
+
+def _check_names(scenarios: list[str], trackers: list[str]) -> None:
+    valid = tracker_names()
+    for t in trackers:
+        if t not in valid:
+            raise UnknownNameError("tracker", t, valid)
+    for s in scenarios:
+        load_scenario(s)  # raises a clear error for an unknown name or a broken file
+
+
+def run_one(scenario: str, tracker: str, seed: int = 0, perception: str = "oracle",
+            plot: str | Path | None = None) -> tuple[dict, SimResult]:
+    """One tracker on one scenario, with its reference run: (JSON record, SimResult)."""
+    _check_names([scenario], [tracker])
+    sc = load_scenario(scenario)
+    shadows = [] if tracker == REFERENCE else [tracker]
+    ref = simulate(sc, REFERENCE, seed, perception=perception, shadows=shadows)
+    res = ref if tracker == REFERENCE else simulate(sc, tracker, seed, perception=perception)
+    record = summarize(res, ref, ref.shadows.get(tracker))
+    if plot is not None:
+        from hybridtrack.sim.plots import plot_run
+
+        plot_run(res, ref, plot)
+    return record, res
+
+
+# --- the bench: two phases over a process pool ---
+
+def _reference_task(args) -> tuple[str, dict, dict, ReferenceSteer, SimResult | None]:
+    scenario, trackers, seed, perception, keep = args
+    sc = load_scenario(scenario)
+    shadows = [t for t in trackers if t != REFERENCE]
+    ref = simulate(sc, REFERENCE, seed, perception=perception, shadows=shadows)
+    shadow_vals = {t: ref.shadows[t] for t in shadows}
+    return scenario, summarize(ref, ref), shadow_vals, ReferenceSteer(ref.s, ref.steer_cmd), (ref if keep else None)
+
+
+def _tracker_task(args) -> tuple[str, str, dict, SimResult | None]:
+    scenario, tracker, seed, perception, ref_steer, shadow, keep = args
+    sc = load_scenario(scenario)
+    res = simulate(sc, tracker, seed, perception=perception)
+    ref_like = _RefView(ref_steer)
+    return scenario, tracker, summarize(res, ref_like, shadow), (res if keep else None)
+
+
+class _RefView:
+    """Quacks like a SimResult for summarize(): only s and steer_cmd are read from a reference."""
+
+    def __init__(self, ref: ReferenceSteer):
+        self.s, self.steer_cmd = ref.s, ref.steer
+
+
+def run_bench(scenarios: list[str], trackers: list[str], seed: int = 0, perception: str = "oracle",
+              workers: int | None = None, plots: str | Path | None = None,
+              progress: Callable[[int, int, str], None] | None = None) -> list[dict]:
+    """Every tracker on every scenario; returns the JSON records in (scenario, tracker) order."""
+    _check_names(scenarios, trackers)
+    workers = workers or min(2, os.cpu_count() or 1)
+    total = len(scenarios) * len(trackers) + (0 if REFERENCE in trackers else len(scenarios))
+    done = 0
+    records: dict[tuple[str, str], dict] = {}
+    refs: dict[str, ReferenceSteer] = {}
+    shadows: dict[str, dict] = {}
+    results: dict[tuple[str, str], SimResult] = {}
+    keep = plots is not None
+    pool = ProcessPoolExecutor(max_workers=workers) if workers > 1 else None
+    mapper = pool.map if pool else map
+    try:
+        ref_tasks = [(s, trackers, seed, perception, keep and REFERENCE in trackers) for s in scenarios]
+        for scenario, rec, sh, ref, res in mapper(_reference_task, ref_tasks):
+            refs[scenario], shadows[scenario] = ref, sh
+            if REFERENCE in trackers:
+                records[(scenario, REFERENCE)] = rec
+            if res is not None:
+                results[(scenario, REFERENCE)] = res
+            done += 1
+            if progress:
+                progress(done, total, f"{scenario} / {REFERENCE}")
+        tasks = [(s, t, seed, perception, refs[s], shadows[s].get(t), keep)
+                 for s in scenarios for t in trackers if t != REFERENCE]
+        for scenario, tracker, rec, res in mapper(_tracker_task, tasks):
+            records[(scenario, tracker)] = rec
+            done += 1
+            if progress:
+                progress(done, total, f"{scenario} / {tracker}")
+            if res is not None:
+                results[(scenario, tracker)] = res
+    finally:
+        if pool:
+            pool.shutdown()
+    if keep:
+        from hybridtrack.sim.plots import plot_scenario_comparison
+
+        out = Path(plots)
+        out.mkdir(parents=True, exist_ok=True)
+        for s in scenarios:
+            runs = [results[(s, t)] for t in trackers if (s, t) in results]
+            if runs:
+                plot_scenario_comparison(runs, refs[s], out / f"{s}.png")
+    return [records[(s, t)] for s in scenarios for t in trackers]
