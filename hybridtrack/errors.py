@@ -22,6 +22,10 @@ class NmeaError(HybridtrackError):
     """A malformed, truncated or checksum-failing NMEA 0183 sentence."""
 
 
+class NmeaUnsupportedError(NmeaError):
+    """A well-formed sentence of a type this package does not read (vendor sentences ...)."""
+
+
 class PathError(HybridtrackError):
     """A degenerate path: too few points, repeated points or non-finite values."""
 

@@ -71,8 +71,10 @@ def integrate(segments: list[Segment], x0: float, y0: float, yaw0: float,
     if not segments:
         raise ValueError("a road needs at least one segment")
     total = sum(seg.length for seg in segments)
-    n = max(2, round(total / ds) + 1)
-    s = np.linspace(0.0, total, n)
+    # samples exactly ds apart (station = index * ds), the last one at the end of the road
+    s = np.arange(int(math.floor(total / ds - 1e-9)) + 1) * ds
+    s = np.append(s, total) if total - s[-1] > 1e-9 else s
+    n = len(s)
     kappa = np.empty(n)
     theta = np.empty(n)  # unwrapped heading
     bounds = np.cumsum([0.0] + [seg.length for seg in segments])

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import pynmea2
 
-from hybridtrack.errors import NmeaError
+from hybridtrack.errors import NmeaError, NmeaUnsupportedError
 from hybridtrack.units import knots_to_mps, mps_to_knots
 
 # GGA fix quality (SPEC section 3)
@@ -94,6 +94,8 @@ def parse_sentence(line: str) -> pynmea2.NMEASentence:
         return pynmea2.parse(text, check=True)
     except pynmea2.ChecksumError as exc:
         raise NmeaError(f"NMEA checksum failed: {exc.args[0]} in {text[:60]!r}") from exc
+    except pynmea2.SentenceTypeError as exc:
+        raise NmeaUnsupportedError(f"unsupported NMEA sentence type in {text[:60]!r}") from exc
     except pynmea2.ParseError as exc:
         raise NmeaError(f"malformed NMEA sentence: {exc.args[0]} in {text[:60]!r}") from exc
 
@@ -162,6 +164,9 @@ class NmeaReader:
             else:
                 self.ignored += 1
                 return None
+        except NmeaUnsupportedError:
+            self.ignored += 1
+            return None
         except NmeaError as exc:
             self.rejected += 1
             self.last_error = str(exc)

@@ -1,0 +1,71 @@
+import numpy as np
+import pytest
+
+from hybridtrack.errors import PathError
+from hybridtrack.maps.hdmap import LaneLayout
+from hybridtrack.maps.scenario import load_scenario
+
+
+def test_global_path_is_30_points_one_metre_apart_ahead():
+    hd = load_scenario("steep_curve").hdmap
+    path = hd.global_path(50.0)
+    assert path.shape == (30, 2)
+    steps = np.hypot(*np.diff(path, axis=0).T)
+    assert np.allclose(steps, 1.0, atol=0.01)
+    proj = hd.project(*path[0])
+    assert proj.s == pytest.approx(50.0, abs=0.01) and abs(proj.lateral) < 1e-4
+
+
+def test_global_path_at_the_very_end_is_an_error():
+    hd = load_scenario("straight").hdmap
+    with pytest.raises(PathError, match="end of the route"):
+        hd.global_path(hd.length)
+
+
+def test_projection_gives_signed_lateral_offset():
+    hd = load_scenario("slight_curve").hdmap
+    i = hd.index(120.0)
+    r = hd.route
+    for lat in (-1.2, 0.0, 0.7):
+        x = r.x[i] - lat * np.sin(r.yaw[i])
+        y = r.y[i] + lat * np.cos(r.yaw[i])
+        for hint in (None, 118.0):
+            p = hd.project(x, y, hint)
+            assert p.lateral == pytest.approx(lat, abs=1e-4)
+            assert p.s == pytest.approx(120.0, abs=0.01)
+    s, lat, _ = hd.project_many(np.array([[r.x[i], r.y[i]]]), np.array([120.0]))
+    assert s[0] == pytest.approx(120.0) and lat[0] == pytest.approx(0.0, abs=1e-9)
+
+
+@pytest.mark.parametrize(
+    ("name", "station", "expected"),
+    [("roundabout", 60.0, True), ("roundabout", 25.0, True), ("roundabout", 5.0, False),
+     ("intersection", 60.0, True), ("steep_curve", 80.0, False), ("slight_curve", 100.0, False),
+     ("junctions", 60.0, False), ("straight", 50.0, False)],
+)
+def test_road_information_flags_complex_roads(name, station, expected):
+    hd = load_scenario(name).hdmap
+    info = hd.road_info(station)
+    assert info.complex is expected
+    if name == "steep_curve":
+        assert info.min_radius_ahead == pytest.approx(53.0, rel=1e-3)  # steep, but not complex
+
+
+def test_lane_layout_corridor_and_boundaries():
+    two_way = LaneLayout(width=3.5, same_direction=1, opposing=1, ego=1)
+    assert two_way.corridor == (1.75, 1.75)
+    assert [(o, k) for o, k, _ in two_way.boundaries()] == [(-1.75, "curb"), (1.75, "center"), (5.25, "curb")]
+    four = LaneLayout(width=3.25, same_direction=2, opposing=2, ego=2)
+    assert four.corridor == pytest.approx((1.625, 4.875))  # centre line on the left, curb two lanes right
+    oneway = LaneLayout(width=3.5, same_direction=3, opposing=0, ego=2)
+    kinds = [k for _, k, _ in oneway.boundaries()]
+    assert kinds == ["curb", "lane", "lane", "curb"]
+
+
+def test_markings_follow_the_zones():
+    hd = load_scenario("junctions").hdmap
+    right = next(b for b in hd.boundaries if abs(b.offset + 1.75) < 1e-9)
+    mouth = ((right.s >= 60) & (right.s < 72)) | ((right.s >= 220) & (right.s < 232))
+    assert np.all(right.marking[mouth] == 0) and np.all(right.marking[~mouth] == 1)
+    centre = next(b for b in hd.boundaries if b.kind == "center")
+    assert np.all(centre.marking[(centre.s >= 140) & (centre.s < 152)] == 0)
