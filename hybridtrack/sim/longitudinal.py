@@ -38,7 +38,8 @@ class SpeedController:
         return min(max(a, -self.p.max_brake), self.p.max_accel)
 
     def stop_accel(self, v: float) -> float:
-        return -self.p.mrm_decel if v > 0.05 else -min(v / 0.1, self.p.mrm_decel) if v > 0 else 0.0
+        """Minimal-risk stop: constant deceleration, softened over the last few cm/s."""
+        return -min(self.p.mrm_decel, max(v, 0.0) / 0.1)
 
 
 __all__ = ["SpeedController", "SpeedControllerParams"]

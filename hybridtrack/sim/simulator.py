@@ -207,8 +207,7 @@ def simulate(scenario: Scenario | str, tracker: str | Tracker, seed: int = 0, *,
                 tr[1].append(proj.s)
                 tr[2].append(cmd.steer if cmd.ok else np.nan)
                 tr[3].append(steer_cmd)
-        if safe == 2:
-            safe = 3 if state.v <= 0.05 else 2
+        if safe >= 2:  # minimal-risk stop, steering held
             accel = speed_ctl.stop_accel(state.v)
             if state.v <= 0.05:
                 safe = 3

@@ -1,0 +1,80 @@
+import json
+import subprocess
+import sys
+
+import pytest
+
+from hybridtrack.metrics import METRIC_KEYS
+
+NINE = ["straight", "slight_curve", "steep_curve", "junctions", "roundabout", "intersection", "tunnel", "circuit",
+        "shuttle"]
+
+
+def run_cli(*args, check=True):
+    proc = subprocess.run([sys.executable, "-m", "hybridtrack.cli.main", *args], capture_output=True, text=True,
+                          timeout=300)
+    if check:
+        assert proc.returncode == 0, proc.stderr
+    return proc
+
+
+def test_scenarios_lists_the_nine_names_one_a_line():
+    assert run_cli("scenarios").stdout.split("\n")[:-1] == NINE
+
+
+def test_sim_writes_every_json_key_and_a_plot(tmp_path):
+    out, png = tmp_path / "out.json", tmp_path / "run.png"
+    proc = run_cli("sim", "steep_curve", "--tracker", "reference", "--seed", "2", "--json", str(out),
+                   "--plot", str(png))
+    assert "steep_curve" in proc.stdout and "RMSE" in proc.stdout
+    rec = json.loads(out.read_text())
+    assert set(METRIC_KEYS) <= set(rec)
+    assert rec["success"] is True and rec["seed"] == 2 and rec["failed_at_m"] is None
+    assert all(isinstance(rec[k], int | float) for k in METRIC_KEYS if k not in ("scenario", "tracker", "success",
+                                                                               "failed_at_m"))
+    assert png.stat().st_size > 10_000
+
+
+def test_sim_accepts_a_scenario_file(tmp_path):
+    from importlib import resources
+
+    path = tmp_path / "mine.yaml"
+    path.write_text((resources.files("hybridtrack.maps") / "scenarios" / "straight.yaml").read_text())
+    out = tmp_path / "o.json"
+    run_cli("sim", str(path), "--json", str(out))
+    assert json.loads(out.read_text())["scenario"] == "straight"
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (("sim", "nowhere"), "valid scenarios: straight, slight_curve"),
+        (("sim", "straight", "--tracker", "magic"), "valid trackers: reference"),
+        (("sim", "/no/such/file.yaml"), "no such file"),
+    ],
+)
+def test_bad_input_exits_nonzero_with_a_message_and_no_traceback(args, message):
+    proc = run_cli(*args, check=False)
+    assert proc.returncode != 0
+    assert message in " ".join(proc.stderr.split())
+    assert "Traceback" not in proc.stderr + proc.stdout
+
+
+def test_broken_scenario_file_names_file_and_key(tmp_path):
+    bad = tmp_path / "broken.yaml"
+    bad.write_text("name: x\norigin: {lat: 35.7, lon: 128.4, heading_deg: 0}\nlanes: {width: 3.5, same_direction: 0}\n"
+                   "road: [{type: straight, length: 50}]\nspeed: [{from: 0, kmh: 30}]\n")
+    proc = run_cli("sim", str(bad), check=False)
+    err = " ".join(proc.stderr.split())
+    assert proc.returncode != 0 and "broken.yaml" in err and "lanes.same_direction" in err
+    assert "Traceback" not in proc.stderr
+
+
+def test_bench_json_and_plots(tmp_path):
+    out = tmp_path / "bench.json"
+    run_cli("bench", "--scenario", "straight", "--scenario", "intersection", "--tracker", "reference",
+            "--json", str(out), "--plots", str(tmp_path / "plots"), "--workers", "2")
+    runs = json.loads(out.read_text())["runs"]
+    assert [(r["scenario"], r["tracker"]) for r in runs] == [("straight", "reference"), ("intersection", "reference")]
+    assert all(r["success"] for r in runs)
+    assert (tmp_path / "plots" / "intersection.png").exists()
