@@ -1,0 +1,64 @@
+"""``hybridtrack lanes bench``: time every stage of the lane pipeline on oracle frames.
+
+Frames come from the built-in scenarios: poses spread along each route with a seeded small
+lateral offset and heading error, rendered by the oracle segmentation with its fault models.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+
+from hybridtrack.lanes.pipeline import LaneProcessor
+from hybridtrack.maps.scenario import load_scenario
+from hybridtrack.sensors.camera import CameraFaults, CameraModel, OracleSegmenter
+from hybridtrack.vehicle.params import IONIQ_ELECTRIC_2020
+
+SCENES = ("straight", "slight_curve", "steep_curve", "junctions", "roundabout", "intersection", "tunnel", "circuit")
+STAGES = ("ipm", "erosion", "extract", "fit_select", "path", "step", "validate")
+
+
+def oracle_frames(n: int, seed: int = 0, faults: CameraFaults | None = None, scenes=SCENES):
+    """``n`` oracle label images (and their poses) spread over the given scenes."""
+    rng = np.random.default_rng(seed)
+    cam = CameraModel.from_vehicle(IONIQ_ELECTRIC_2020)
+    per_scene = max(1, math.ceil(n / len(scenes)))
+    out = []
+    for name in scenes:
+        hd = load_scenario(name).hdmap
+        seg = OracleSegmenter(cam, hd, faults if faults is not None else CameraFaults(), rng)
+        r = hd.route
+        for s in np.linspace(5.0, hd.length - 35.0, per_scene):
+            i = hd.index(s)
+            lat = rng.uniform(-0.4, 0.4)
+            yaw = r.yaw[i] + rng.uniform(-0.03, 0.03)
+            x, y = r.x[i] - lat * math.sin(r.yaw[i]), r.y[i] + lat * math.cos(r.yaw[i])
+            frame = seg.render(0.0, x, y, yaw, s, lat)
+            if frame.labels is not None:
+                out.append(frame.labels)
+            if len(out) == n:
+                return out
+    return out
+
+
+def run_lane_bench(frames: int = 300, seed: int = 0, progress: Callable[[int, int], None] | None = None) -> dict:
+    images = oracle_frames(frames, seed)
+    proc = LaneProcessor(CameraModel.from_vehicle(IONIQ_ELECTRIC_2020))
+    for img in images[:10]:  # warm-up: first calls allocate
+        proc.process(img)
+    times = {k: [] for k in STAGES}
+    paths = 0
+    for k, img in enumerate(images):
+        res = proc.process(img, timed=True)
+        paths += res.path is not None
+        for st in STAGES:
+            times[st].append(res.timings[st])
+        if progress:
+            progress(k + 1, len(images))
+    stages = {st: {"median_ms": float(np.median(v)), "p99_ms": float(np.percentile(v, 99))}
+              for st, v in times.items()}
+    return {"frames": len(images), "median_ms": stages["step"]["median_ms"], "p99_ms": stages["step"]["p99_ms"],
+            "stages": stages, "frames_with_path": paths,
+            "note": "step = IPM + erosion + extraction + 12 fits + selection + path (input validation separate)"}

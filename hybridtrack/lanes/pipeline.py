@@ -1,0 +1,358 @@
+"""Fast optimal lane processing (paper Algorithm 1, SPEC section 5).
+
+    label image (CULane: 0 background, 1..4 = left-left, left, right, right-right line)
+      -> IPM to the 300 x 300 top view (homography from the camera model, nearest neighbour)
+      -> erosion (3 x 3, 1 pass by default)
+      -> per-lane pixel coordinates (``cv2.findNonZero``, no Python loop over pixels)
+      -> linear, quadratic and cubic least squares for all four lanes in one vectorised step
+         (normal equations from ``np.bincount`` power sums, one batched solve per degree)
+      -> per lane the degree with the smallest residual variance on held-out pixels
+         (every ``holdout``-th row is left out of the fit; training residuals always favour cubic)
+      -> 31 points per lane over its visible range; the vision path = midpoint of the left and
+         right lane functions, or one of them offset by half a lane width, or none
+      -> lane reliability = a path exists and |its lateral offset at the vehicle| < lane width / 5
+
+Lanes are fitted as lateral position y as a function of longitudinal position x, in metres of
+the vehicle frame (x forward from the rear axle, y left). The fit works on the normalised
+t = (x - x_mid) / x_half in [-1, 1] so the normal equations stay well conditioned.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from hybridtrack.errors import HybridtrackError
+from hybridtrack.lanes.topview import TopView
+from hybridtrack.sensors.camera import IMAGE_HEIGHT, IMAGE_WIDTH, CameraModel
+
+LANE_LABELS = (1, 2, 3, 4)  # left-left, left, right, right-right
+LANE_NAMES = {1: "left-left", 2: "left", 3: "right", 4: "right-right"}
+DEGREES = (1, 2, 3)
+N_POINTS = 31
+
+
+class LaneImageError(HybridtrackError):
+    """A label image the pipeline cannot read: wrong shape, dtype, labels or values."""
+
+
+@dataclass(frozen=True)
+class LaneProcessorConfig:
+    erosion_kernel: int = 3  # [px] square kernel
+    erosion_passes: int = 1
+    holdout: int = 4  # every 4th top-view row is held out for the degree choice
+    min_pixels: int = 40  # fewer lane pixels in the top view: lane absent
+    min_span: float = 4.0  # [m] shorter longitudinal extent: lane absent
+    lane_width: float = 3.5  # [m] for the one-lane offset until both lanes measure it
+    width_smoothing: float = 0.2  # weight of a new two-lane width measurement
+    reliability_fraction: float = 0.2  # |offset at the vehicle| < fraction * lane width (paper eq. 7: W_r / 5)
+
+
+@dataclass(slots=True)
+class LaneFit:
+    """Diagnostics of one lane (SPEC section 5)."""
+
+    label: int
+    present: bool
+    degree: int | None = None
+    coefficients: tuple[float, ...] = ()  # y = c0 + c1 x + c2 x^2 + c3 x^3 [m], vehicle frame
+    variance: float | None = None  # [m^2] held-out residual variance of the chosen degree
+    variances: tuple[float, ...] = ()  # [m^2] for degrees 1, 2, 3
+    pixels: int = 0
+    span: tuple[float, float] | None = None  # [m] visible x range
+    reason: str = ""  # why the lane is absent
+
+    def y_at(self, x):
+        c = self.coefficients
+        return ((c[3] * x + c[2]) * x + c[1]) * x + c[0]
+
+    @property
+    def points(self) -> np.ndarray | None:
+        """(31, 2) [m] samples of the fit over the visible range."""
+        if not self.present:
+            return None
+        xs = np.linspace(self.span[0], self.span[1], N_POINTS)
+        return np.column_stack([xs, self.y_at(xs)])
+
+    def as_dict(self) -> dict:
+        return {"label": self.label, "name": LANE_NAMES[self.label], "present": self.present,
+                "degree": self.degree, "coefficients": list(self.coefficients), "variance": self.variance,
+                "pixels": self.pixels, "span_m": list(self.span) if self.span else None, "reason": self.reason}
+
+
+@dataclass(frozen=True)
+class LaneResult:
+    path: np.ndarray | None  # (31, 2) [m] vision path in the vehicle frame, None without one
+    lane_reliability: int  # 0 or 1 (SPEC section 7)
+    offset_at_vehicle: float | None  # [m] lateral offset of the path at x = 0
+    lanes: tuple[LaneFit, ...]
+    lane_width: float  # [m] used for the one-lane offset
+    source: str  # "both", "left", "right" or "none"
+    stamp: float | None = None  # [s] the camera frame's exposure time
+    timings: dict = field(default_factory=dict)  # [ms] per stage, when asked for
+
+    def as_dict(self) -> dict:
+        return {"path": None if self.path is None else self.path.round(4).tolist(),
+                "lane_reliability": self.lane_reliability, "offset_at_vehicle_m": self.offset_at_vehicle,
+                "path_source": self.source, "lane_width_m": self.lane_width,
+                "lanes": [lane.as_dict() for lane in self.lanes]}
+
+
+def validate_labels(img: np.ndarray, shape: tuple[int, int] = (IMAGE_HEIGHT, IMAGE_WIDTH)) -> np.ndarray:
+    """A uint8 label image of the expected shape with values 0..4, or a LaneImageError."""
+    if not isinstance(img, np.ndarray):
+        raise LaneImageError(f"label image must be a numpy array, got {type(img).__name__}")
+    if img.ndim == 3 and img.shape[2] == 1:
+        img = img[:, :, 0]
+    if img.ndim != 2:
+        raise LaneImageError(f"label image must be 2-D (H x W, one channel), got shape {img.shape}")
+    if img.shape != shape:
+        raise LaneImageError(f"label image must be {shape[1]} x {shape[0]} (W x H, CULane), got "
+                             f"{img.shape[1]} x {img.shape[0]}")
+    if img.dtype.kind == "f":
+        if not np.isfinite(img).all():
+            raise LaneImageError("label image contains NaN or infinite values")
+        if not np.all(img == np.round(img)):
+            raise LaneImageError("float label image must hold whole numbers 0..4")
+    elif img.dtype.kind not in "ui" and img.dtype != np.bool_:
+        raise LaneImageError(f"label image must have an integer dtype, got {img.dtype}")
+    lo, hi = img.min(), img.max()
+    if lo < 0 or hi > 4:
+        raise LaneImageError(f"labels must be 0 (background) to 4 (right-right lane), found {lo}..{hi}")
+    return img.astype(np.uint8, copy=False)
+
+
+class LaneProcessor:
+    """The lane pipeline for one camera; ``process`` takes a label image, returns a LaneResult.
+
+    The only state is the lane-width estimate (``reset`` restores the configured width).
+    """
+
+    def __init__(self, camera: CameraModel | None = None, topview: TopView | None = None,
+                 config: LaneProcessorConfig | None = None, homography: np.ndarray | None = None):
+        self.camera = camera or CameraModel()
+        self.topview = topview or TopView()
+        self.config = config or LaneProcessorConfig()
+        self.homography = self.topview.from_camera(self.camera) if homography is None else np.asarray(homography)
+        k = self.config.erosion_kernel
+        self._kernel = np.ones((k, k), np.uint8)
+        tv = self.topview
+        self._x_mid = tv.x0 + 0.5 * tv.v0 * tv.sx
+        self._x_half = 0.5 * tv.v0 * tv.sx
+        self._row_x = tv.x0 + (tv.v0 - np.arange(tv.size)) * tv.sx  # [m] x of every top-view row
+        self._col_y = (tv.u0 - np.arange(tv.size)) * tv.sy  # [m] y of every top-view column
+        self._rows = self._visible_rows(homography is None)
+        self._pad_cache: dict[bytes, tuple] = {}
+        self._buffers = np.zeros((2, tv.size, tv.size), dtype=np.uint8)  # top view, eroded top view
+        self._unit = np.linspace(0.0, 1.0, N_POINTS)
+        self._hankel4 = np.add.outer(np.arange(4), np.arange(4))
+        self._eye4 = np.eye(4)
+        t_rows = (self._row_x - self._x_mid) / self._x_half
+        self._row_pow = t_rows[:, None] ** np.arange(7)  # (rows, 7): t^0 .. t^6 of every row
+        held = (np.arange(tv.size) % self.config.holdout == 0).astype(float)
+        self._row_pow_split = np.hstack([self._row_pow * (1.0 - held)[:, None], self._row_pow * held[:, None]])
+        # (3, 1, 4, 4): ones on the (d+1) x (d+1) block of each degree
+        self._pad_block = np.array([[np.pad(np.ones((d + 1, d + 1)), (0, 3 - d))] for d in DEGREES])
+        # y = sum_j c_j t^j with t = a + b x  ->  y = sum_k (T c)_k x^k, T[k, j] = C(j, k) a^(j-k) b^k
+        a, b = -self._x_mid / self._x_half, 1.0 / self._x_half
+        self._t_to_x = np.array([[math.comb(j, k) * a ** (j - k) * b**k if j >= k else 0.0 for j in range(4)]
+                                 for k in range(4)])
+        self.reset()
+
+    def reset(self) -> None:
+        self.lane_width = self.config.lane_width
+
+    # --- stages ---
+    def _padding(self, valid: np.ndarray):
+        """Masks that pad each degree's system to 4 x 4 (cached per pattern of present lanes)."""
+        key = valid.tobytes()
+        hit = self._pad_cache.get(key)
+        if hit is None:
+            use = self._pad_block * valid[None, :, None, None]  # (3, 5, 4, 4)
+            hit = (use, (1.0 - use) * self._eye4, use[..., 0])
+            self._pad_cache[key] = hit
+        return hit
+
+    def _visible_rows(self, from_camera: bool) -> int:
+        """Top-view rows that can hold ground the camera sees: the rows nearer than the image's
+        bottom edge stay empty, so the warp skips them."""
+        n = self.topview.size
+        if not from_camera:
+            return n
+        near = self.camera.image_to_ground(np.array([[0.0, self.camera.height - 1.0],
+                                                     [self.camera.width - 1.0, self.camera.height - 1.0]]))
+        x_near = float(np.nanmin(near[:, 0])) if np.isfinite(near).all() else self.topview.x0
+        v_near = self.topview.v0 - (x_near - self.topview.x0) / self.topview.sx
+        return int(min(n, max(1, math.ceil(v_near) + 2)))
+
+    def warp(self, labels: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """The 300 x 300 top view (nearest neighbour: labels stay labels)."""
+        n = self.topview.size
+        top = np.zeros((n, n), dtype=np.uint8) if out is None else out
+        cv2.warpPerspective(labels, self.homography, (n, self._rows), dst=top[: self._rows],
+                            flags=cv2.INTER_NEAREST, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+        return top
+
+    def erode(self, top: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """The erosion filter: thinner lines, fewer pixels to fit (paper Fig. 7)."""
+        if self.config.erosion_passes <= 0:
+            return top
+        out = np.zeros_like(top) if out is None else out
+        # the rows below the visible ones stay empty (see _visible_rows)
+        cv2.erode(top[: self._rows], self._kernel, dst=out[: self._rows], iterations=self.config.erosion_passes,
+                  borderType=cv2.BORDER_REPLICATE)
+        return out
+
+    def extract(self, top: np.ndarray):
+        """(u, v, label) of every lane pixel of the top view, without a Python loop over pixels."""
+        pts = cv2.findNonZero(top[: self._rows])
+        if pts is None:
+            empty = np.zeros(0, dtype=np.intp)
+            return empty, empty, empty
+        pts = pts.reshape(-1, 2)
+        u, v = pts[:, 0], pts[:, 1]
+        return u, v, top[v, u]
+
+    def fit(self, u: np.ndarray, v: np.ndarray, lab: np.ndarray) -> tuple[LaneFit, ...]:
+        """The 4 x 3 least-squares fits and the held-out choice, vectorised over lanes.
+
+        x depends on the row only and y on the column only, so per (lane, row) the pixel count
+        and the sums of u and u^2 are all the fits need: three ``bincount`` calls. Every
+        ``holdout``-th row is held out. A matrix product with the powers [t^0 .. t^6] of the
+        rows gives each lane's sufficient statistics (Gram matrix of [1, t, t^2, t^3], moments
+        with y, y'y) for the fit rows and the held-out rows. The fits solve the normal equations
+        of all lanes and degrees in one batched solve (each system padded to 4 x 4); the
+        held-out residual variance follows from the held-out statistics without touching the
+        pixels again: RSS = y'y - 2 c'V'y + c'V'Vc.
+        """
+        cfg = self.config
+        nl, rows = 5, self.topview.size
+        idx = lab * np.int32(rows) + v  # lab is uint8: promote before the product
+        y = self._col_y[u]
+        per_row = np.empty((3, nl * rows))  # per (lane, row): pixel count, sum of y, sum of y^2
+        per_row[0] = np.bincount(idx, minlength=nl * rows)
+        per_row[1] = np.bincount(idx, weights=y, minlength=nl * rows)
+        per_row[2] = np.bincount(idx, weights=y * y, minlength=nl * rows)
+        # one product with the row powers, fit rows | held-out rows: (3, 5, 2, 7) = sums of t^k, t^k y, t^k y^2
+        m = (per_row.reshape(3 * nl, rows) @ self._row_pow_split).reshape(3, nl, 2, 7)
+        gram = m[0][..., self._hankel4]  # (5, 2, 4, 4): sums of t^(i+j)
+        gram_fit, gram_val = gram[:, 0], gram[:, 1]
+        vy_fit, vy_val = m[1, :, 0, :4], m[1, :, 1, :4]
+        yy_val = m[2, :, 1, 0]
+        n_lr = per_row[0].reshape(nl, rows)
+        counts = (m[0, :, 0, 0] + m[0, :, 1, 0]).round().astype(int)
+        seen = n_lr > 0
+        first_row = seen.argmax(axis=1)  # the farthest row of each lane
+        last_row = rows - 1 - seen[:, ::-1].argmax(axis=1)  # its nearest row
+        hi_x, lo_x = self._row_x[first_row], self._row_x[last_row]
+        span = hi_x - lo_x  # meaningless for an empty lane, which fails the count test first
+        valid = (counts >= cfg.min_pixels) & (span >= cfg.min_span)
+        valid[0] = False
+        # each degree's (d+1) system padded to 4 x 4 with identity; an absent lane solves identity
+        use, eye_rest, use_rhs = self._padding(valid)
+        a = use * gram_fit + eye_rest  # (3, 5, 4, 4)
+        rhs = use_rhs * vy_fit  # (3, 5, 4)
+        coefs = np.linalg.solve(a, rhs[..., None])[..., 0]  # (3, 5, 4), zeros beyond each degree
+        n_val = np.maximum(gram_val[:, 0, 0], 1.0)
+        c_gram = (coefs[..., None, :] @ gram_val)[..., 0, :]  # (3, 5, 4): c' G per degree and lane
+        rss = yy_val + (coefs * (c_gram - 2.0 * vy_val)).sum(-1)
+        mean_r = (vy_val[:, 0] - c_gram[..., 0]) / n_val  # G[0, j] = sum t^j, so c' G[:, 0] = sum of the fit
+        var_all = np.where(valid, np.maximum(rss / n_val - mean_r**2, 0.0), np.inf)
+        best = var_all.argmin(axis=0)
+        metric = coefs @ self._t_to_x.T  # (3, 5, 4): coefficients in x, lowest power first
+        lo_all, hi_all = lo_x.tolist(), hi_x.tolist()
+        lanes = []
+        for lab_id in LANE_LABELS:
+            if not valid[lab_id]:
+                c = int(counts[lab_id])
+                reason = (f"{c} pixels (< {cfg.min_pixels})" if c < cfg.min_pixels
+                          else f"visible over {span[lab_id]:.1f} m (< {cfg.min_span:.1f} m)")
+                lanes.append(LaneFit(label=lab_id, present=False, pixels=c, reason=reason))
+                continue
+            k = int(best[lab_id])
+            lanes.append(LaneFit(label=lab_id, present=True, degree=DEGREES[k],
+                                 coefficients=tuple(metric[k, lab_id].tolist()),
+                                 variance=float(var_all[k, lab_id]), variances=tuple(var_all[:, lab_id].tolist()),
+                                 pixels=int(counts[lab_id]), span=(lo_all[lab_id], hi_all[lab_id])))
+        return tuple(lanes)
+
+    def path(self, lanes: tuple[LaneFit, ...]) -> tuple[np.ndarray | None, str, np.ndarray | None]:
+        """The vision path (31 points from the vehicle to where the lanes are seen), its source,
+        and its polynomial (y = sum c_i x^i)."""
+        left, right = lanes[1], lanes[2]
+        w = self.lane_width
+        if left.present and right.present:
+            c = [0.5 * (a + b) for a, b in zip(left.coefficients, right.coefficients, strict=True)]
+            x_end, source = min(left.span[1], right.span[1]), "both"
+            x_mid = 0.5 * (max(left.span[0], right.span[0]) + x_end)
+            width = left.y_at(x_mid) - right.y_at(x_mid)
+            if 2.0 < width < 6.0:  # a plausible lane: learn its width for the one-lane case
+                self.lane_width += self.config.width_smoothing * (width - self.lane_width)
+        elif left.present:
+            c = [left.coefficients[0] - w / 2, *left.coefficients[1:]]
+            x_end, source = left.span[1], "left"
+        elif right.present:
+            c = [right.coefficients[0] + w / 2, *right.coefficients[1:]]
+            x_end, source = right.span[1], "right"
+        else:
+            return None, "none", None
+        out = np.empty((N_POINTS, 2))
+        xs = out[:, 0]
+        np.multiply(self._unit, x_end - self.topview.x0, out=xs)
+        xs += self.topview.x0
+        out[:, 1] = ((c[3] * xs + c[2]) * xs + c[1]) * xs + c[0]
+        return out, source, c
+
+    def process(self, labels: np.ndarray, stamp: float | None = None, timed: bool = False,
+                validate: bool = True) -> LaneResult:
+        """The whole step on one label image. ``validate=False`` skips the input checks (for frames
+        this package rendered itself); ``timed`` records each stage's time in ``timings`` [ms]."""
+        clock = time.perf_counter
+        t0 = clock()
+        img = validate_labels(labels) if validate else labels
+        t1 = clock()
+        top = self.warp(img, self._buffers[0])
+        t2 = clock()
+        top = self.erode(top, self._buffers[1])
+        t3 = clock()
+        u, v, lab = self.extract(top)
+        t4 = clock()
+        lanes = self.fit(u, v, lab)
+        t5 = clock()
+        path, source, poly = self.path(lanes)
+        offset = None if poly is None else float(poly[0])
+        reliable = int(offset is not None and abs(offset) < self.config.reliability_fraction * self.lane_width)
+        t6 = clock()
+        timings = {}
+        if timed:
+            timings = {"validate": (t1 - t0) * 1e3, "ipm": (t2 - t1) * 1e3, "erosion": (t3 - t2) * 1e3,
+                       "extract": (t4 - t3) * 1e3, "fit_select": (t5 - t4) * 1e3, "path": (t6 - t5) * 1e3,
+                       "step": (t6 - t1) * 1e3}
+        return LaneResult(path=path, lane_reliability=reliable, offset_at_vehicle=offset, lanes=lanes,
+                          lane_width=self.lane_width, source=source, stamp=stamp, timings=timings)
+
+
+def paper_lane_reliability_px(lpts_u: float, road_width_px: float) -> bool:
+    """Paper equation 7 in its own pixel units: |150 - lpts| < W_r / 5."""
+    return abs(150.0 - lpts_u) < road_width_px / 5.0
+
+
+def make_frame_pipeline(vehicle, perception: str = "oracle"):
+    """A callable turning a camera ``LaneFrame`` into a ``LaneResult`` (used by the simulator)."""
+    if perception != "oracle":
+        raise HybridtrackError(f"perception {perception!r} is not available yet; valid: oracle")
+    proc = LaneProcessor(CameraModel.from_vehicle(vehicle))
+
+    def run(frame) -> LaneResult:
+        return proc.process(frame.labels, stamp=frame.stamp, validate=False)
+
+    run.processor = proc
+    return run
+
+
+__all__ = ["LaneFit", "LaneImageError", "LaneProcessor", "LaneProcessorConfig", "LaneResult", "make_frame_pipeline",
+           "paper_lane_reliability_px", "validate_labels"]
