@@ -21,7 +21,7 @@ STAGES = ("ipm", "erosion", "extract", "fit_select", "path", "step", "validate")
 
 
 def oracle_frames(n: int, seed: int = 0, faults: CameraFaults | None = None, scenes=SCENES):
-    """``n`` oracle label images (and their poses) spread over the given scenes."""
+    """Up to ``n`` oracle label images spread over the given scenes (dropped frames are skipped)."""
     rng = np.random.default_rng(seed)
     cam = CameraModel.from_vehicle(IONIQ_ELECTRIC_2020)
     per_scene = max(1, math.ceil(n / len(scenes)))

@@ -47,6 +47,7 @@ class LaneProcessorConfig:
     holdout: int = 4  # every 4th top-view row is held out for the degree choice
     min_pixels: int = 40  # fewer lane pixels in the top view: lane absent
     min_span: float = 4.0  # [m] shorter longitudinal extent: lane absent
+    degree_spans: tuple[float, float, float] = (4.0, 8.0, 12.0)  # [m] visible extent a degree 1/2/3 fit needs
     lane_width: float = 3.5  # [m] for the one-lane offset until both lanes measure it
     width_smoothing: float = 0.2  # weight of a new two-lane width measurement
     reliability_fraction: float = 0.2  # |offset at the vehicle| < fraction * lane width (paper eq. 7: W_r / 5)
@@ -147,6 +148,7 @@ class LaneProcessor:
         self._col_y = (tv.u0 - np.arange(tv.size)) * tv.sy  # [m] y of every top-view column
         self._rows = self._visible_rows(homography is None)
         self._pad_cache: dict[bytes, tuple] = {}
+        self._degree_spans = np.array(self.config.degree_spans)[:, None]
         self._buffers = np.zeros((2, tv.size, tv.size), dtype=np.uint8)  # top view, eroded top view
         self._unit = np.linspace(0.0, 1.0, N_POINTS)
         self._hankel4 = np.add.outer(np.arange(4), np.arange(4))
@@ -230,7 +232,7 @@ class LaneProcessor:
         pixels again: RSS = y'y - 2 c'V'y + c'V'Vc.
         """
         cfg = self.config
-        nl, rows = 5, self.topview.size
+        nl, rows = 5, self._rows  # the rows below the visible ones are empty
         idx = lab * np.int32(rows) + v  # lab is uint8: promote before the product
         y = self._col_y[u]
         per_row = np.empty((3, nl * rows))  # per (lane, row): pixel count, sum of y, sum of y^2
@@ -238,7 +240,7 @@ class LaneProcessor:
         per_row[1] = np.bincount(idx, weights=y, minlength=nl * rows)
         per_row[2] = np.bincount(idx, weights=y * y, minlength=nl * rows)
         # one product with the row powers, fit rows | held-out rows: (3, 5, 2, 7) = sums of t^k, t^k y, t^k y^2
-        m = (per_row.reshape(3 * nl, rows) @ self._row_pow_split).reshape(3, nl, 2, 7)
+        m = (per_row.reshape(3 * nl, rows) @ self._row_pow_split[:rows]).reshape(3, nl, 2, 7)
         gram = m[0][..., self._hankel4]  # (5, 2, 4, 4): sums of t^(i+j)
         gram_fit, gram_val = gram[:, 0], gram[:, 1]
         vy_fit, vy_val = m[1, :, 0, :4], m[1, :, 1, :4]
@@ -261,7 +263,9 @@ class LaneProcessor:
         c_gram = (coefs[..., None, :] @ gram_val)[..., 0, :]  # (3, 5, 4): c' G per degree and lane
         rss = yy_val + (coefs * (c_gram - 2.0 * vy_val)).sum(-1)
         mean_r = (vy_val[:, 0] - c_gram[..., 0]) / n_val  # G[0, j] = sum t^j, so c' G[:, 0] = sum of the fit
-        var_all = np.where(valid, np.maximum(rss / n_val - mean_r**2, 0.0), np.inf)
+        # a short piece of line cannot carry a curvature (or its change): degree by visible extent
+        allowed = valid & (span >= self._degree_spans)  # (3, 5)
+        var_all = np.where(allowed, np.maximum(rss / n_val - mean_r**2, 0.0), np.inf)
         best = var_all.argmin(axis=0)
         metric = coefs @ self._t_to_x.T  # (3, 5, 4): coefficients in x, lowest power first
         lo_all, hi_all = lo_x.tolist(), hi_x.tolist()
@@ -280,32 +284,45 @@ class LaneProcessor:
                                  pixels=int(counts[lab_id]), span=(lo_all[lab_id], hi_all[lab_id])))
         return tuple(lanes)
 
-    def path(self, lanes: tuple[LaneFit, ...]) -> tuple[np.ndarray | None, str, np.ndarray | None]:
-        """The vision path (31 points from the vehicle to where the lanes are seen), its source,
-        and its polynomial (y = sum c_i x^i)."""
+    def path(self, lanes: tuple[LaneFit, ...]) -> tuple[np.ndarray | None, str, list | None]:
+        """The vision path (31 points from the vehicle to the farthest lane point seen), its
+        source, and its polynomial near the vehicle (y = sum c_i x^i).
+
+        With both lanes it is their midpoint, and beyond the end of the shorter one the longer
+        lane offset by half the width measured there; with one lane, that lane offset by half a
+        lane width (the width learned from two-lane frames). 31 points are few: plain Python
+        evaluates them faster than numpy would.
+        """
         left, right = lanes[1], lanes[2]
         w = self.lane_width
+        x0 = self.topview.x0
         if left.present and right.present:
             c = [0.5 * (a + b) for a, b in zip(left.coefficients, right.coefficients, strict=True)]
-            x_end, source = min(left.span[1], right.span[1]), "both"
-            x_mid = 0.5 * (max(left.span[0], right.span[0]) + x_end)
+            x_both = min(left.span[1], right.span[1])  # both lanes seen up to here
+            x_mid = 0.5 * (max(left.span[0], right.span[0]) + x_both)
             width = left.y_at(x_mid) - right.y_at(x_mid)
             if 2.0 < width < 6.0:  # a plausible lane: learn its width for the one-lane case
                 self.lane_width += self.config.width_smoothing * (width - self.lane_width)
+            far = left if left.span[1] >= right.span[1] else right
+            # beyond the shorter lane: the farther one, offset by half the width measured where both end
+            half = 0.5 * (left.y_at(x_both) - right.y_at(x_both)) * (1.0 if far is left else -1.0)
+            beyond = [far.coefficients[0] - half, *far.coefficients[1:]]
+            x_end, source = far.span[1], "both"
         elif left.present:
             c = [left.coefficients[0] - w / 2, *left.coefficients[1:]]
-            x_end, source = left.span[1], "left"
+            x_end, x_both, beyond, source = left.span[1], left.span[1], c, "left"
         elif right.present:
             c = [right.coefficients[0] + w / 2, *right.coefficients[1:]]
-            x_end, source = right.span[1], "right"
+            x_end, x_both, beyond, source = right.span[1], right.span[1], c, "right"
         else:
             return None, "none", None
-        out = np.empty((N_POINTS, 2))
-        xs = out[:, 0]
-        np.multiply(self._unit, x_end - self.topview.x0, out=xs)
-        xs += self.topview.x0
-        out[:, 1] = ((c[3] * xs + c[2]) * xs + c[1]) * xs + c[0]
-        return out, source, c
+        step = (x_end - x0) / (N_POINTS - 1)
+        pts = []
+        for i in range(N_POINTS):
+            x = x0 + i * step
+            p = c if x <= x_both else beyond
+            pts.append((x, ((p[3] * x + p[2]) * x + p[1]) * x + p[0]))
+        return np.array(pts), source, c
 
     def process(self, labels: np.ndarray, stamp: float | None = None, timed: bool = False,
                 validate: bool = True) -> LaneResult:

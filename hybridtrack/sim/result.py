@@ -23,6 +23,43 @@ class ShadowTrace:
 
 
 @dataclass
+class LaneTrace:
+    """The lane pipeline's output for every camera frame of a run (SPEC section 5)."""
+
+    t: np.ndarray  # [s] when the result reached the trackers
+    stamp: np.ndarray  # [s] exposure time of the frame
+    reliability: np.ndarray  # (int) lane reliability 0/1
+    offset: np.ndarray  # [m] lateral offset of the vision path at the vehicle, NaN without a path
+    source: list[str]  # "both", "left", "right", "none"
+    present: np.ndarray  # (N, 4) bool per lane label 1..4
+    degree: np.ndarray  # (N, 4) chosen degree, 0 when absent
+    variance: np.ndarray  # (N, 4) [m^2] held-out residual variance, NaN when absent
+    pixels: np.ndarray  # (N, 4)
+    path: np.ndarray  # (N, 31, 2) [m] vision path in the vehicle frame, NaN without one
+    dropped: int = 0  # camera frames that never arrived
+
+    @staticmethod
+    def collect(results, arrivals, dropped: int) -> LaneTrace:
+        n = len(results)
+        path = np.full((n, 31, 2), np.nan)
+        for i, r in enumerate(results):
+            if r.path is not None:
+                path[i] = r.path
+        return LaneTrace(
+            t=np.asarray(arrivals, dtype=float),
+            stamp=np.array([r.stamp for r in results], dtype=float),
+            reliability=np.array([r.lane_reliability for r in results], dtype=int),
+            offset=np.array([np.nan if r.offset_at_vehicle is None else r.offset_at_vehicle for r in results]),
+            source=[r.source for r in results],
+            present=np.array([[lane.present for lane in r.lanes] for r in results], dtype=bool).reshape(n, 4),
+            degree=np.array([[lane.degree or 0 for lane in r.lanes] for r in results], dtype=int).reshape(n, 4),
+            variance=np.array([[np.nan if lane.variance is None else lane.variance for lane in r.lanes]
+                               for r in results], dtype=float).reshape(n, 4),
+            pixels=np.array([[lane.pixels for lane in r.lanes] for r in results], dtype=int).reshape(n, 4),
+            path=path, dropped=dropped)
+
+
+@dataclass
 class SimResult:
     scenario: Scenario
     vehicle: VehicleParams
@@ -58,7 +95,8 @@ class SimResult:
     failed_at_m: float | None = None  # station where success was lost
     failure_reason: str | None = None
     finish_m: float = 0.0  # station where the run counts as complete
-    extras: dict = field(default_factory=dict)  # per-issue additions (lane diagnostics, switches ...)
+    lanes: LaneTrace | None = None  # the lane pipeline over time, when the camera ran
+    extras: dict = field(default_factory=dict)  # further per-run records (switch log ...)
 
     @property
     def dt(self) -> float:

@@ -18,13 +18,14 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from hybridtrack.errors import HybridtrackError
+from hybridtrack.lanes.pipeline import make_frame_pipeline
 from hybridtrack.maps.scenario import Scenario, load_scenario
 from hybridtrack.sensors.camera import CameraFaults, CameraModel, OracleSegmenter
 from hybridtrack.sensors.gnss import GnssConfig, SimulatedGnss, rear_axle_to_antenna, sim_time_of
 from hybridtrack.sensors.imu import ImuConfig, SimulatedImu
 from hybridtrack.sensors.nmea import NmeaReader
 from hybridtrack.sim.longitudinal import SpeedController, SpeedControllerParams
-from hybridtrack.sim.result import SAFE_STATES, ShadowTrace, SimResult
+from hybridtrack.sim.result import SAFE_STATES, LaneTrace, ShadowTrace, SimResult
 from hybridtrack.trackers.base import Observation, SteeringCommand, Tracker, make_tracker
 from hybridtrack.units import G
 from hybridtrack.vehicle.actuator import SteeringActuator
@@ -44,6 +45,7 @@ class SimConfig:
     gnss: GnssConfig = field(default_factory=GnssConfig)
     imu: ImuConfig = field(default_factory=ImuConfig)
     speed: SpeedControllerParams = field(default_factory=SpeedControllerParams)
+    camera: str = "auto"  # "on", "off", or "auto": on when a tracker reads the lanes
     hold_time: float = 1.0  # [s] hold the last steering before a minimal-risk stop
     wheel_speed_sigma: float = 0.02  # [m/s]
     max_time: float = 600.0  # [s]
@@ -72,9 +74,11 @@ def simulate(scenario: Scenario | str, tracker: str | Tracker, seed: int = 0, *,
     shadow_trackers = [make_tracker(n, vehicle, sc) for n in (shadows or [])]
     everyone = [driver, *shadow_trackers]
     needs = set().union(*(t.needs for t in everyone))
-    if lane_pipeline is None and "camera" in needs:
-        lane_pipeline = _default_lane_pipeline(vehicle, perception)
-    use_camera = lane_pipeline is not None
+    if cfg.camera not in ("auto", "on", "off"):
+        raise HybridtrackError(f"SimConfig.camera must be auto, on or off, got {cfg.camera!r}")
+    use_camera = cfg.camera == "on" or (cfg.camera == "auto" and ("camera" in needs or lane_pipeline is not None))
+    if use_camera and lane_pipeline is None:
+        lane_pipeline = make_frame_pipeline(vehicle, perception)
 
     rng_gnss, rng_imu, rng_cam, rng_wheel = _seeded(seed, 4)
     hdmap = sc.hdmap
@@ -112,6 +116,7 @@ def simulate(scenario: Scenario | str, tracker: str | Tracker, seed: int = 0, *,
     active_names = [driver.name]
     shadow_rec = {t_.name: ([], [], [], []) for t_ in shadow_trackers}
     control_t, control_us = [], []
+    lane_results, lane_arrivals, dropped_frames = [], [], 0
     queue: list = []  # (arrival time, seq, kind, payload)
     seq = 0
     latest_fix = latest_imu = latest_lanes = None
@@ -173,6 +178,10 @@ def simulate(scenario: Scenario | str, tracker: str | Tracker, seed: int = 0, *,
                         latest_fix = replace(fix, stamp=sim_time_of(fix))
             elif payload.labels is not None:
                 latest_lanes = lane_pipeline(payload)
+                lane_results.append(latest_lanes)
+                lane_arrivals.append(t)
+            else:
+                dropped_frames += 1
 
         # --- control ---
         wheel = max(state.v + float(rng_wheel.normal(0.0, cfg.wheel_speed_sigma)), 0.0)
@@ -241,6 +250,7 @@ def simulate(scenario: Scenario | str, tracker: str | Tracker, seed: int = 0, *,
         gnss_hdop=arr["hdop"].astype(float), nmea_rejected=reader.rejected,
         control_t=np.asarray(control_t), control_us=np.asarray(control_us), shadows=shadows_out,
         success=success, failed_at_m=failed_at, failure_reason=reason, finish_m=finish,
+        lanes=LaneTrace.collect(lane_results, lane_arrivals, dropped_frames) if use_camera else None,
     )
 
 
@@ -253,12 +263,3 @@ def _safe_command(trk: Tracker, obs: Observation) -> SteeringCommand:
     if cmd.steer is not None and not math.isfinite(cmd.steer):
         return SteeringCommand(None, source=trk.name, reason="non-finite steering")
     return cmd
-
-
-def _default_lane_pipeline(vehicle: VehicleParams, perception: str):
-    """The lane pipeline that turns a camera frame into a lane measurement (hybridtrack.lanes)."""
-    try:
-        from hybridtrack.lanes.pipeline import make_frame_pipeline  # noqa: PLC0415
-    except ImportError as exc:  # pragma: no cover - until the lane pipeline lands
-        raise HybridtrackError("a tracker needs the camera but the lane pipeline is not installed") from exc
-    return make_frame_pipeline(vehicle, perception)
