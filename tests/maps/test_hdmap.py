@@ -65,7 +65,7 @@ def test_lane_layout_corridor_and_boundaries():
 def test_markings_follow_the_zones():
     hd = load_scenario("junctions").hdmap
     right = next(b for b in hd.boundaries if abs(b.offset + 1.75) < 1e-9)
-    mouth = ((right.s >= 60) & (right.s < 72)) | ((right.s >= 220) & (right.s < 232))
+    mouth = ((right.s >= 55) & (right.s < 80)) | ((right.s >= 215) & (right.s < 240))
     assert np.all(right.marking[mouth] == 0) and np.all(right.marking[~mouth] == 1)
     centre = next(b for b in hd.boundaries if b.kind == "center")
-    assert np.all(centre.marking[(centre.s >= 140) & (centre.s < 152)] == 0)
+    assert np.all(centre.marking[(centre.s >= 135) & (centre.s < 160)] == 0)

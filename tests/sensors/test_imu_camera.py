@@ -63,7 +63,7 @@ def test_oracle_draws_the_lane_lines_where_the_map_puts_them():
 def test_oracle_leaves_out_absent_markings_and_applies_seeded_faults():
     hd = load_scenario("junctions").hdmap
     seg = OracleSegmenter(CAM, hd)
-    i = hd.index(50.0)  # the right edge line is absent from 60 to 72 m
+    i = hd.index(50.0)  # the right edge line is absent from 55 to 80 m
     r = hd.route
     frame = seg.render(0.0, r.x[i], r.y[i], r.yaw[i], 50.0, 0.0)
     u, v = CAM.ground_to_image(np.array([[CAM.x + 15.0, -1.75]]))[0]  # 66.5 m: in the mouth
