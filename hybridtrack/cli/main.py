@@ -114,7 +114,7 @@ def lanes_process(
     proc = LaneProcessor(CameraModel.from_vehicle(IONIQ_ELECTRIC_2020))
     res = proc.process(labels)
     table = Table(title=f"{image}: path from {res.source}, lane reliability {res.lane_reliability}")
-    for col in ("lane", "present", "degree", "variance [m2]", "pixels", "span [m]", "note"):
+    for col in ("lane", "present", "degree", "variance \\[m2]", "pixels", "span \\[m]", "note"):
         table.add_column(col)
     for lane in res.lanes:
         span = f"{lane.span[0]:.1f}-{lane.span[1]:.1f}" if lane.span else "-"
@@ -149,8 +149,8 @@ def lanes_bench(
         out = run_lane_bench(frames, seed, lambda done, total: bar.update(task, completed=done, total=total))
     table = Table(title=f"lane pipeline on {out['frames']} oracle frames (1640 x 590 -> 300 x 300)")
     table.add_column("stage")
-    table.add_column("median [ms]", justify="right")
-    table.add_column("p99 [ms]", justify="right")
+    table.add_column("median \\[ms]", justify="right")
+    table.add_column("p99 \\[ms]", justify="right")
     for stage, v in out["stages"].items():
         table.add_row(stage, f"{v['median_ms']:.3f}", f"{v['p99_ms']:.3f}")
     console.print(table)

@@ -7,7 +7,8 @@
       -> linear, quadratic and cubic least squares for all four lanes in one vectorised step
          (normal equations from ``np.bincount`` power sums, one batched solve per degree)
       -> per lane the degree with the smallest residual variance on held-out pixels
-         (every ``holdout``-th row is left out of the fit; training residuals always favour cubic)
+         (every ``holdout``-th row is left out of the fit; training residuals always favour cubic);
+         the simpler fit wins ties (within 2 %), and a degree needs enough visible length
       -> 31 points per lane over its visible range; the vision path = midpoint of the left and
          right lane functions, or one of them offset by half a lane width, or none
       -> lane reliability = a path exists and |its lateral offset at the vehicle| < lane width / 5
@@ -48,6 +49,8 @@ class LaneProcessorConfig:
     min_pixels: int = 40  # fewer lane pixels in the top view: lane absent
     min_span: float = 4.0  # [m] shorter longitudinal extent: lane absent
     degree_spans: tuple[float, float, float] = (4.0, 8.0, 12.0)  # [m] visible extent a degree 1/2/3 fit needs
+    simpler_margin: float = 0.02  # a higher degree must lower the held-out variance by 2 % (and by more
+    # than 5 % of the pixel quantisation variance) to be chosen
     lane_width: float = 3.5  # [m] for the one-lane offset until both lanes measure it
     width_smoothing: float = 0.2  # weight of a new two-lane width measurement
     reliability_fraction: float = 0.2  # |offset at the vehicle| < fraction * lane width (paper eq. 7: W_r / 5)
@@ -149,6 +152,9 @@ class LaneProcessor:
         self._rows = self._visible_rows(homography is None)
         self._pad_cache: dict[bytes, tuple] = {}
         self._degree_spans = np.array(self.config.degree_spans)[:, None]
+        self._tie = 1.0 + self.config.simpler_margin
+        # differences below 5 % of the pixel quantisation variance (sy^2 / 12) are noise
+        self._var_floor = 0.05 * tv.sy**2 / 12.0
         self._buffers = np.zeros((2, tv.size, tv.size), dtype=np.uint8)  # top view, eroded top view
         self._unit = np.linspace(0.0, 1.0, N_POINTS)
         self._hankel4 = np.add.outer(np.arange(4), np.arange(4))
@@ -266,7 +272,8 @@ class LaneProcessor:
         # a short piece of line cannot carry a curvature (or its change): degree by visible extent
         allowed = valid & (span >= self._degree_spans)  # (3, 5)
         var_all = np.where(allowed, np.maximum(rss / n_val - mean_r**2, 0.0), np.inf)
-        best = var_all.argmin(axis=0)
+        # the smallest held-out variance; a higher degree must beat a lower one by a margin
+        best = (var_all <= var_all.min(axis=0) * self._tie + self._var_floor).argmax(axis=0)
         metric = coefs @ self._t_to_x.T  # (3, 5, 4): coefficients in x, lowest power first
         lo_all, hi_all = lo_x.tolist(), hi_x.tolist()
         lanes = []

@@ -78,3 +78,33 @@ def test_bench_json_and_plots(tmp_path):
     assert [(r["scenario"], r["tracker"]) for r in runs] == [("straight", "reference"), ("intersection", "reference")]
     assert all(r["success"] for r in runs)
     assert (tmp_path / "plots" / "intersection.png").exists()
+
+
+def test_lanes_frame_then_process_gives_the_json_contract(tmp_path):
+    png, out, pic = tmp_path / "frame.png", tmp_path / "lanes.json", tmp_path / "fig9.png"
+    run_cli("lanes", "frame", "slight_curve", "--station", "80", "--out", str(png))
+    proc = run_cli("lanes", "process", str(png), "--json", str(out), "--plot", str(pic))
+    assert "lane reliability 1" in proc.stdout
+    rec = json.loads(out.read_text())
+    assert len(rec["path"]) == 31 and all(len(p) == 2 for p in rec["path"])
+    assert rec["lane_reliability"] == 1
+    assert {lane["label"] for lane in rec["lanes"]} == {1, 2, 3, 4}
+    assert all({"label", "degree", "variance", "pixels"} <= set(lane) for lane in rec["lanes"])
+    assert pic.stat().st_size > 10_000
+
+
+def test_lanes_bench_json(tmp_path):
+    out = tmp_path / "lb.json"
+    run_cli("lanes", "bench", "--frames", "40", "--json", str(out))
+    rec = json.loads(out.read_text())
+    assert rec["frames"] >= 35 and 0 < rec["median_ms"] <= rec["p99_ms"]
+    assert set(rec["stages"]) >= {"ipm", "erosion", "extract", "fit_select", "path", "step"}
+
+
+@pytest.mark.parametrize("content", [None, "not a png"])
+def test_lanes_process_bad_file_exits_nonzero_without_traceback(tmp_path, content):
+    path = tmp_path / "x.png"
+    if content is not None:
+        path.write_text(content)
+    proc = run_cli("lanes", "process", str(path), check=False)
+    assert proc.returncode != 0 and "label image" in proc.stderr and "Traceback" not in proc.stderr
