@@ -55,6 +55,16 @@ class Polyline:
     def xy(self) -> np.ndarray:
         return np.column_stack([self.x, self.y])
 
+    @property
+    def xy_view(self) -> np.ndarray:
+        """(N, 2) positions, computed once and shared (read-only)."""
+        cached = self.__dict__.get("_xy")
+        if cached is None:
+            cached = np.column_stack([self.x, self.y])
+            cached.flags.writeable = False
+            object.__setattr__(self, "_xy", cached)
+        return cached
+
     def offset(self, lateral: np.ndarray | float) -> np.ndarray:
         """Points at a signed lateral offset [m] (+ = left) from the line, shape (N, 2)."""
         lat = np.broadcast_to(np.asarray(lateral, dtype=float), self.s.shape)

@@ -170,12 +170,18 @@ class HDMap:
 
     # --- queries of the system ---
     def global_path(self, s: float, n: int = 30, spacing: float = 1.0) -> np.ndarray:
-        """The paper's global path: n points every ``spacing`` m along the route from station s (UTM)."""
+        """The paper's global path: n map points every ``spacing`` m along the route from station s.
+
+        The points are the map's own waypoints (route samples), starting at the one nearest to s,
+        so consecutive points are exactly ``spacing`` apart along the route.
+        """
         r = self.route
-        stations = np.clip(s + spacing * np.arange(n), 0.0, r.length)
-        if stations[-1] - stations[0] < spacing:
-            raise PathError(f"no global path: station {s:.1f} m is at the end of the route")
-        return np.column_stack([np.interp(stations, r.s, r.x), np.interp(stations, r.s, r.y)])
+        step = max(1, round(spacing / SAMPLE_SPACING))
+        i0 = self.index(s)
+        pts = r.xy_view[i0 : i0 + step * (n - 1) + 1 : step]
+        if len(pts) < n:
+            raise PathError(f"no global path: station {s:.1f} m is within {n * spacing:.0f} m of the route's end")
+        return pts
 
     def road_info(self, s: float) -> RoadInfo:
         i = self.index(s)

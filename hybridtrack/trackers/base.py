@@ -84,4 +84,4 @@ def make_tracker(name: str, params: VehicleParams, scenario: Scenario) -> Tracke
 
 def _load_builtins() -> None:
     # importing the modules registers their trackers
-    from hybridtrack.trackers import reference  # noqa: F401
+    from hybridtrack.trackers import pure_pursuit, reference, stanley  # noqa: F401

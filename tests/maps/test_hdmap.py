@@ -18,8 +18,8 @@ def test_global_path_is_30_points_one_metre_apart_ahead():
 
 def test_global_path_at_the_very_end_is_an_error():
     hd = load_scenario("straight").hdmap
-    with pytest.raises(PathError, match="end of the route"):
-        hd.global_path(hd.length)
+    with pytest.raises(PathError, match="route's end"):
+        hd.global_path(hd.length - 10.0)
 
 
 def test_projection_gives_signed_lateral_offset():

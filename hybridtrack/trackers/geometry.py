@@ -1,0 +1,96 @@
+"""Path geometry shared by the trackers (paper section III-C/D, SPEC section 6).
+
+Pure functions, metres and radians, vehicle frame = rear-axle origin, x forward, y left.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from hybridtrack.errors import PathError
+from hybridtrack.units import mps_to_kmh
+
+LD_MIN, LD_MAX = 2.0, 29.0  # [m] clamp of the look-ahead distance (SPEC section 6)
+
+
+def lookahead_distance(v: float) -> float:
+    """Velocity-dependent look-ahead [m] (paper eq. 2 in metres, with the sigmoid of the authors' code).
+
+        ld(v) = 19 + 10 * (sigmoid((v_kmh - 20) / 15) - 0.5), clamped to [2, 29] m
+
+    >>> round(lookahead_distance(20 / 3.6), 6)
+    19.0
+    """
+    z = (mps_to_kmh(v) - 20.0) / 15.0
+    ld = 19.0 + 10.0 * (1.0 / (1.0 + math.exp(-z)) - 0.5)
+    return min(max(ld, LD_MIN), LD_MAX)
+
+
+def check_path(path: np.ndarray, name: str = "path") -> np.ndarray:
+    """A (N, 2) float path with N >= 2, finite, without repeated consecutive points; else PathError."""
+    p = np.asarray(path, dtype=float)
+    if p.ndim != 2 or p.shape[1] != 2:
+        raise PathError(f"{name} must have shape (N, 2), got {p.shape}")
+    if len(p) < 2:
+        raise PathError(f"{name} needs at least two points, got {len(p)}")
+    if not np.isfinite(p).all():
+        raise PathError(f"{name} contains NaN or infinite coordinates")
+    if (np.hypot(*np.diff(p, axis=0).T) < 1e-6).any():
+        raise PathError(f"{name} has repeated consecutive points")
+    return p
+
+
+def target_point(path: np.ndarray, ld: float) -> tuple[float, float]:
+    """The point at distance ``ld`` from the rear axle, interpolated between the two path points
+    that bracket ``ld`` (paper: vision path processing). Beyond the path's end: its last point.
+
+    ``path`` is in the vehicle frame, ordered from near to far.
+    """
+    d = np.hypot(path[:, 0], path[:, 1])
+    beyond = np.flatnonzero(d >= ld)
+    # the first point at or beyond ld that follows a point inside it
+    k = next((int(i) for i in beyond if i > 0 and d[i - 1] < ld), None)
+    if k is None:
+        if d[-1] < ld:  # the path ends inside the circle: aim at its end
+            return float(path[-1, 0]), float(path[-1, 1])
+        k = int(beyond[0]) if beyond[0] > 0 else 1  # every point is beyond ld: the first segment
+    a = (ld - d[k - 1]) / (d[k] - d[k - 1]) if d[k] != d[k - 1] else 1.0
+    a = min(max(a, 0.0), 1.0)
+    p = path[k - 1] + a * (path[k] - path[k - 1])
+    return float(p[0]), float(p[1])
+
+
+def pure_pursuit_angle(tx: float, ty: float, wheelbase: float) -> float:
+    """delta = atan(2 L sin(alpha) / ld) (paper eq. 1), alpha the angle from the heading to the target."""
+    ld = math.hypot(tx, ty)
+    if ld < 1e-6:
+        raise PathError("target point at the rear axle: no pure-pursuit angle")
+    alpha = math.atan2(ty, tx)
+    return math.atan(2.0 * wheelbase * math.sin(alpha) / ld)
+
+
+def world_to_vehicle(points: np.ndarray, x: float, y: float, yaw: float) -> np.ndarray:
+    """UTM points (N, 2) -> vehicle frame of a rear axle at (x, y) with ``yaw``: the proper 2-D
+    rotation of (path - vehicle)."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    dx, dy = points[:, 0] - x, points[:, 1] - y
+    return np.column_stack([c * dx + s * dy, -s * dx + c * dy])
+
+
+def paper_pixel_transform(path_xy: np.ndarray, global_x: float, global_y: float, yaw_deg: float,
+                          scale: float = 10.0) -> np.ndarray:
+    """The paper's equations 5-6: a UTM path -> the 300 x 300 px frame of the vision path.
+
+    The printed equations repeat the cosine-sine term in both lines (a typo); this is the
+    rotation they mean. With the heading along the image's up axis and 10 px/m::
+
+        new_x = 150 - scale * (lateral offset to the left)    (column, right = +)
+        new_y = 300 - scale * (distance ahead)                (row, down = +)
+
+    where (ahead, left) is (path - vehicle) rotated by -yaw. ``yaw_deg`` is counter-clockwise from
+    east in degrees, as in the paper's code.
+    """
+    v = world_to_vehicle(np.asarray(path_xy, dtype=float), global_x, global_y, math.radians(yaw_deg))
+    return np.column_stack([150.0 - scale * v[:, 1], 300.0 - scale * v[:, 0]])

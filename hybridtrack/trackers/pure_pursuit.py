@@ -1,0 +1,145 @@
+"""The modified Pure pursuit (paper section III-C): on the vision path (``pp-vision``) and on the
+HD-map path moved into the vehicle frame with GNSS and IMU (``pp-gps``).
+
+One cycle: look-ahead ld(v) -> target point interpolated between the two path points that
+bracket ld -> delta = atan(2 L sin(alpha) / ld) -> PID-based filter with anti-windup -> the
+steering-rate compensation of Algorithm 2 -> the angle limit. See docs/trackers.md.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from hybridtrack.errors import ObservationError, PathError
+from hybridtrack.maps.scenario import Scenario
+from hybridtrack.trackers.base import Observation, SteeringCommand, register
+from hybridtrack.trackers.filters import PidFilter, rate_compensate
+from hybridtrack.trackers.geometry import (
+    check_path,
+    lookahead_distance,
+    pure_pursuit_angle,
+    target_point,
+    world_to_vehicle,
+)
+from hybridtrack.trackers.localization import LocalizationParams, check_motion, gnss_pose
+from hybridtrack.vehicle.params import VehicleParams
+
+
+@dataclass(frozen=True)
+class PurePursuitParams:
+    rate_hz: float  # [Hz] control rate
+    kp: float  # [1/s] PID-based filter (see filters.PidFilter)
+    ki: float  # [1/s^2]
+    kd: float  # [-]
+    i_clamp: float = 0.07  # [rad s] anti-windup clamp of the integral
+    max_rate: float = 0.35  # [rad/s] Algorithm 2: threshold T = max_rate / rate_hz per cycle
+    max_lane_age: float = 0.25  # [s] vision paths older than this are stale
+
+    @property
+    def threshold(self) -> float:
+        return self.max_rate / self.rate_hz
+
+
+# Tuned defaults (tools/tune_trackers.py; docs/trackers.md says why). The authors' starting
+# values were vision 0.95 / 0.01 / 0.03 at 20 Hz and GPS 2.7 / 0.13 / 0.03 at 10 Hz.
+PP_VISION = PurePursuitParams(rate_hz=20.0, kp=3.0, ki=0.01, kd=0.03)
+PP_GPS = PurePursuitParams(rate_hz=10.0, kp=2.7, ki=0.13, kd=0.03)
+
+
+class PurePursuit:
+    """The shared core: a vehicle-frame path and the speed in, a filtered steering angle out."""
+
+    needs: frozenset[str] = frozenset()
+
+    def __init__(self, vehicle: VehicleParams, params: PurePursuitParams):
+        self.vehicle = vehicle
+        self.p = params
+        self.rate_hz = params.rate_hz
+        self._pid = PidFilter(params.kp, params.ki, params.kd, 1.0 / params.rate_hz, params.i_clamp)
+        self.reset()
+
+    def reset(self, steer: float = 0.0) -> None:
+        """Explicit state: the filter and the previous steering; ``steer`` for a bumpless start."""
+        self._pid.reset(steer)
+        self._steer = steer
+        self.last_target: tuple[float, float] | None = None
+
+    @property
+    def last_steer(self) -> float:
+        return self._steer
+
+    def steer_for(self, path: np.ndarray, v: float) -> float:
+        """One cycle on a vehicle-frame path (near to far) at speed v [m/s]; raises PathError."""
+        if not math.isfinite(v):
+            raise ObservationError(f"speed is not finite: {v}")
+        path = check_path(path)
+        ld = lookahead_distance(max(v, 0.0))
+        tx, ty = target_point(path, ld)
+        if tx <= 0.0:
+            raise PathError("the target point is behind the rear axle")
+        self.last_target = (tx, ty)
+        raw = pure_pursuit_angle(tx, ty, self.vehicle.wheelbase)
+        filtered = self._pid(raw)
+        limited = rate_compensate(filtered, self._steer, self.p.threshold)
+        lim = self.vehicle.max_steer
+        self._steer = min(max(limited, -lim), lim)
+        return self._steer
+
+
+class PurePursuitVision(PurePursuit):
+    """``pp-vision``: Pure pursuit on the lane pipeline's vision path."""
+
+    name = "pp-vision"
+    needs = frozenset({"camera"})
+
+    def command(self, obs: Observation) -> SteeringCommand:
+        check_motion(obs)
+        lanes = obs.lanes
+        if lanes is None:
+            raise ObservationError("no lane measurement yet")
+        if lanes.stamp is not None and obs.t - lanes.stamp > self.p.max_lane_age:
+            raise ObservationError(f"lane measurement is stale ({obs.t - lanes.stamp:.2f} s old)")
+        if lanes.path is None:
+            return SteeringCommand(None, source=self.name, reason="no vision path")
+        path = lanes.path
+        if lanes.stamp is not None:  # the car moved on since the exposure
+            path = path - np.array([obs.speed * max(obs.t - lanes.stamp, 0.0), 0.0])
+        return SteeringCommand(self.steer_for(path, obs.speed), source=self.name)
+
+
+class PurePursuitGps(PurePursuit):
+    """``pp-gps``: Pure pursuit on the HD map's 30-point global path in the vehicle frame."""
+
+    name = "pp-gps"
+    needs = frozenset({"gnss", "imu"})
+
+    def __init__(self, vehicle: VehicleParams, scenario: Scenario, params: PurePursuitParams = PP_GPS,
+                 localization: LocalizationParams | None = None):
+        self.hdmap = scenario.hdmap
+        self.utm_zone = scenario.utm_zone
+        self.loc = localization or LocalizationParams()
+        super().__init__(vehicle, params)
+
+    def reset(self, steer: float = 0.0) -> None:
+        super().reset(steer)
+        self._s: float | None = None
+
+    def command(self, obs: Observation) -> SteeringCommand:
+        pose = gnss_pose(obs, self.vehicle.gnss_x, self.utm_zone, self.loc)
+        proj = self.hdmap.project(pose.x, pose.y, self._s, window=4.0 if self._s is not None else 8.0)
+        self._s = proj.s
+        local = world_to_vehicle(self.hdmap.global_path(proj.s), pose.x, pose.y, pose.yaw)
+        return SteeringCommand(self.steer_for(local, pose.v), source=self.name)
+
+
+@register("pp-vision")
+def _make_vision(vehicle: VehicleParams, scenario: Scenario) -> PurePursuitVision:
+    return PurePursuitVision(vehicle, PP_VISION)
+
+
+@register("pp-gps")
+def _make_gps(vehicle: VehicleParams, scenario: Scenario) -> PurePursuitGps:
+    return PurePursuitGps(vehicle, scenario)

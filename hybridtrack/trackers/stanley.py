@@ -1,0 +1,110 @@
+"""The modified Stanley controller on the GPS path (``stanley-gps``, paper section III-C, eq. 3-4).
+
+    delta = k1 * psi_e + k2 * atan(k * e / (ks + v))
+
+psi_e = path yaw - vehicle yaw (wrapped); e = signed cross-track error of the front axle,
+positive when the front axle is right of the path (so both terms steer back towards it). The
+map's 30 points are resampled every 0.1 m with a cubic spline, with the yaw at every point; the
+nearest point is found by search (first among the 30 map points, then among the 0.1 m samples
+of the two segments beside it).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from hybridtrack.maps.scenario import Scenario
+from hybridtrack.trackers.base import Observation, SteeringCommand, register
+from hybridtrack.trackers.geometry import check_path
+from hybridtrack.trackers.localization import LocalizationParams, gnss_pose
+from hybridtrack.trackers.spline import _operators, resample
+from hybridtrack.units import wrap_angle
+from hybridtrack.vehicle.params import VehicleParams
+
+
+@dataclass(frozen=True)
+class StanleyParams:
+    rate_hz: float = 10.0  # [Hz]
+    k: float = 0.4  # [1/s] cross-track gain (authors' code)
+    ks: float = 0.03  # [m/s] softening of low speeds (authors' code)
+    k1: float = 0.35  # [-] weight of the heading term
+    k2: float = 0.35  # [-] weight of the cross-track term
+    step: float = 0.1  # [m] resampling of the map points
+
+
+STANLEY = StanleyParams(k=2.0, k1=1.0, k2=1.0)  # tuned: tools/tune_trackers.py, docs/trackers.md
+
+
+def stanley_angle(psi_e: float, e: float, v: float, p: StanleyParams) -> float:
+    return p.k1 * psi_e + p.k2 * math.atan(p.k * e / (p.ks + max(v, 0.0)))
+
+
+def nearest_on_spline(points: np.ndarray, x: float, y: float, step: float = 0.1):
+    """(sample (2,), yaw) of the 0.1 m cubic-spline resampling of ``points`` nearest to (x, y)."""
+    n = len(points)
+    seg = np.hypot(points[1, 0] - points[0, 0], points[1, 1] - points[0, 1])
+    per = max(1, round(seg / step))
+    spacing = np.hypot(*np.diff(points, axis=0).T)
+    if np.ptp(spacing) > 0.02 * spacing.mean():  # uneven points: the general spline
+        samples, yaw = resample(points, step)
+        i = int(np.argmin((samples[:, 0] - x) ** 2 + (samples[:, 1] - y) ** 2))
+        return samples[i], float(yaw[i])
+    j = int(np.argmin((points[:, 0] - x) ** 2 + (points[:, 1] - y) ** 2))
+    lo, hi = max(j - 1, 0) * per, min(j + 1, n - 1) * per + 1  # the samples of the two segments beside j
+    b, d = _operators(n, per)
+    samples = b[lo:hi] @ points
+    i = int(np.argmin((samples[:, 0] - x) ** 2 + (samples[:, 1] - y) ** 2))
+    deriv = d[lo + i] @ points
+    return samples[i], math.atan2(deriv[1], deriv[0])
+
+
+class StanleyGps:
+    name = "stanley-gps"
+    needs = frozenset({"gnss", "imu"})
+
+    def __init__(self, vehicle: VehicleParams, scenario: Scenario, params: StanleyParams = STANLEY,
+                 localization: LocalizationParams | None = None):
+        self.vehicle = vehicle
+        self.hdmap = scenario.hdmap
+        self.utm_zone = scenario.utm_zone
+        self.p = params
+        self.rate_hz = params.rate_hz
+        self.loc = localization or LocalizationParams()
+        self.reset()
+
+    def reset(self, steer: float = 0.0) -> None:
+        self._steer = steer
+        self._s: float | None = None
+
+    @property
+    def last_steer(self) -> float:
+        return self._steer
+
+    def steer_for(self, path: np.ndarray, x: float, y: float, yaw: float, v: float) -> float:
+        """One cycle on a UTM path for a rear axle at (x, y) with ``yaw`` at speed v."""
+        path = check_path(path)
+        fx = x + self.vehicle.wheelbase * math.cos(yaw)
+        fy = y + self.vehicle.wheelbase * math.sin(yaw)
+        (px, py), path_yaw = nearest_on_spline(path, fx, fy, self.p.step)
+        # e > 0: the front axle is right of the path
+        e = -(fx - px) * -math.sin(path_yaw) - (fy - py) * math.cos(path_yaw)
+        psi_e = wrap_angle(path_yaw - yaw)
+        delta = stanley_angle(psi_e, e, v, self.p)
+        lim = self.vehicle.max_steer
+        self._steer = min(max(delta, -lim), lim)
+        return self._steer
+
+    def command(self, obs: Observation) -> SteeringCommand:
+        pose = gnss_pose(obs, self.vehicle.gnss_x, self.utm_zone, self.loc)
+        proj = self.hdmap.project(pose.x, pose.y, self._s, window=4.0 if self._s is not None else 8.0)
+        self._s = proj.s
+        return SteeringCommand(self.steer_for(self.hdmap.global_path(proj.s), pose.x, pose.y, pose.yaw, pose.v),
+                               source=self.name)
+
+
+@register("stanley-gps")
+def _make(vehicle: VehicleParams, scenario: Scenario) -> StanleyGps:
+    return StanleyGps(vehicle, scenario)
