@@ -70,15 +70,19 @@ def register(name: str) -> Callable[[TrackerFactory], TrackerFactory]:
     return deco
 
 
+ORDER = ("reference", "pp-vision", "pp-gps", "stanley-gps", "hybrid-paper", "hybrid")  # SPEC section 10
+
+
 def tracker_names() -> list[str]:
+    """Registered trackers: the SPEC's in its order, then any others in registration order."""
     _load_builtins()
-    return list(_REGISTRY)
+    return sorted(_REGISTRY, key=lambda n: ORDER.index(n) if n in ORDER else len(ORDER))
 
 
 def make_tracker(name: str, params: VehicleParams, scenario: Scenario) -> Tracker:
     _load_builtins()
     if name not in _REGISTRY:
-        raise UnknownNameError("tracker", name, list(_REGISTRY))
+        raise UnknownNameError("tracker", name, tracker_names())
     return _REGISTRY[name](params, scenario)
 
 

@@ -49,7 +49,7 @@ def test_sim_accepts_a_scenario_file(tmp_path):
     ("args", "message"),
     [
         (("sim", "nowhere"), "valid scenarios: straight, slight_curve"),
-        (("sim", "straight", "--tracker", "magic"), "valid trackers: reference"),
+        (("sim", "straight", "--tracker", "magic"), "valid trackers: reference, pp-vision, pp-gps, stanley-gps"),
         (("sim", "/no/such/file.yaml"), "no such file"),
     ],
 )
