@@ -136,6 +136,10 @@ class HDMap:
     def project(self, x: float, y: float, s_hint: float | None = None, window: float = 8.0) -> Projection:
         """Nearest route point to (x, y): a local search around s_hint, or over the whole route."""
         r = self.route
+        if s_hint is not None:
+            hit = self._track(x, y, s_hint)
+            if hit is not None:
+                return hit
         if s_hint is None:
             i = int(np.argmin((r.x - x) ** 2 + (r.y - y) ** 2))
         else:
@@ -151,6 +155,29 @@ class HDMap:
         lateral = -dx * sn + dy * c
         s = min(max(float(r.s[i] + along), 0.0), r.length)
         return Projection(s=s, lateral=float(lateral), index=i, yaw=float(r.yaw[i]))
+
+    def _track(self, x: float, y: float, s_hint: float) -> Projection | None:
+        """Follow the route from a nearby station with a few scalar steps (the common case of a
+        vehicle that moved less than a few metres since the last query); None if it does not
+        settle, then the caller searches a window."""
+        r = self.route
+        xs, ys, yaws, ss = r.x, r.y, r.yaw, r.s
+        last = len(ss) - 1
+        i = self.index(s_hint)
+        for _ in range(4):
+            yaw = float(yaws[i])
+            c, sn = math.cos(yaw), math.sin(yaw)
+            dx, dy = x - float(xs[i]), y - float(ys[i])
+            along = dx * c + dy * sn
+            j = min(max(i + round(along / SAMPLE_SPACING), 0), last)
+            if j == i:
+                lateral = -dx * sn + dy * c
+                if abs(lateral) > 10.0:  # far from the route: let the window search decide
+                    return None
+                s = min(max(float(ss[i]) + along, 0.0), r.length)
+                return Projection(s=s, lateral=lateral, index=i, yaw=yaw)
+            i = j
+        return None
 
     def project_many(self, points: np.ndarray, s_hints: np.ndarray, window: float = 8.0):
         """Vectorised local projection of points (N, 2) near stations s_hints (N,).

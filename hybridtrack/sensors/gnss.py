@@ -16,6 +16,7 @@ from __future__ import annotations
 import datetime as dt
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -126,10 +127,16 @@ def sim_time_of(fix: GnssFix) -> float:
 
 
 def fix_to_utm(fix: GnssFix, zone: int) -> tuple[float, float]:
-    """The antenna position of a fix in UTM metres."""
+    """The antenna position of a fix in UTM metres (the last few conversions are remembered:
+    trackers running faster than the receiver read the same fix again)."""
     if not fix.has_position:
         raise ValueError("fix has no position")
-    x, y = wgs84_to_utm(fix.lat, fix.lon, zone)
+    return _utm(fix.lat, fix.lon, zone)
+
+
+@lru_cache(maxsize=8)
+def _utm(lat: float, lon: float, zone: int) -> tuple[float, float]:
+    x, y = wgs84_to_utm(lat, lon, zone)
     return float(x), float(y)
 
 

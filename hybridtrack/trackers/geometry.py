@@ -30,36 +30,52 @@ def lookahead_distance(v: float) -> float:
 
 def check_path(path: np.ndarray, name: str = "path") -> np.ndarray:
     """A (N, 2) float path with N >= 2, finite, without repeated consecutive points; else PathError."""
-    p = np.asarray(path, dtype=float)
+    p = path if isinstance(path, np.ndarray) and path.dtype == np.float64 else np.asarray(path, dtype=float)
     if p.ndim != 2 or p.shape[1] != 2:
         raise PathError(f"{name} must have shape (N, 2), got {p.shape}")
     if len(p) < 2:
         raise PathError(f"{name} needs at least two points, got {len(p)}")
-    if not np.isfinite(p).all():
-        raise PathError(f"{name} contains NaN or infinite coordinates")
-    if (np.hypot(*np.diff(p, axis=0).T) < 1e-6).any():
+    d = p[1:] - p[:-1]
+    shortest = float(np.min(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]))  # NaN anywhere makes this NaN
+    if not shortest > 1e-12:
+        if not np.isfinite(p).all():
+            raise PathError(f"{name} contains NaN or infinite coordinates")
         raise PathError(f"{name} has repeated consecutive points")
     return p
 
 
-def target_point(path: np.ndarray, ld: float) -> tuple[float, float]:
+def target_point(path, ld: float, shift_x: float = 0.0, pose: tuple[float, float, float] | None = None
+                 ) -> tuple[float, float]:
     """The point at distance ``ld`` from the rear axle, interpolated between the two path points
     that bracket ``ld`` (paper: vision path processing). Beyond the path's end: its last point.
 
-    ``path`` is in the vehicle frame, ordered from near to far.
+    ``path`` ((N, 2), near to far) is in the vehicle frame, read as shifted back by ``shift_x``
+    metres (the distance driven since it was measured); or, with ``pose`` = (x, y, yaw) of the
+    rear axle, in the world frame, each point rotated into the vehicle frame as it is read.
+    Plain Python: it stops at the bracket, after half of a 31-point path on average, faster than
+    numpy on so few points. Returns the target in the vehicle frame.
     """
-    d = np.hypot(path[:, 0], path[:, 1])
-    beyond = np.flatnonzero(d >= ld)
-    # the first point at or beyond ld that follows a point inside it
-    k = next((int(i) for i in beyond if i > 0 and d[i - 1] < ld), None)
-    if k is None:
-        if d[-1] < ld:  # the path ends inside the circle: aim at its end
-            return float(path[-1, 0]), float(path[-1, 1])
-        k = int(beyond[0]) if beyond[0] > 0 else 1  # every point is beyond ld: the first segment
-    a = (ld - d[k - 1]) / (d[k] - d[k - 1]) if d[k] != d[k - 1] else 1.0
-    a = min(max(a, 0.0), 1.0)
-    p = path[k - 1] + a * (path[k] - path[k - 1])
-    return float(p[0]), float(p[1])
+    pts = path.tolist() if isinstance(path, np.ndarray) else path
+    if pose is None:
+        c, s, ox, oy = 1.0, 0.0, shift_x, 0.0
+    else:
+        c, s, ox, oy = math.cos(pose[2]), math.sin(pose[2]), pose[0], pose[1]
+    px = py = pd = 0.0
+    for k, (qx0, qy0) in enumerate(pts):
+        dx, dy = qx0 - ox, qy0 - oy
+        qx, qy = c * dx + s * dy, c * dy - s * dx
+        qd = math.hypot(qx, qy)
+        if qd >= ld:
+            if k == 0:  # the path starts beyond the circle: interpolate on its first segment
+                dx, dy = pts[1][0] - ox, pts[1][1] - oy
+                nx, ny = c * dx + s * dy, c * dy - s * dx
+                nd = math.hypot(nx, ny)
+                a = 0.0 if nd == qd else min(max((ld - qd) / (nd - qd), 0.0), 1.0)
+                return qx + a * (nx - qx), qy + a * (ny - qy)
+            a = (ld - pd) / (qd - pd)
+            return px + a * (qx - px), py + a * (qy - py)
+        px, py, pd = qx, qy, qd
+    return px, py  # the path ends inside the circle: aim at its end
 
 
 def pure_pursuit_angle(tx: float, ty: float, wheelbase: float) -> float:

@@ -22,7 +22,6 @@ from hybridtrack.trackers.geometry import (
     lookahead_distance,
     pure_pursuit_angle,
     target_point,
-    world_to_vehicle,
 )
 from hybridtrack.trackers.localization import LocalizationParams, check_motion, gnss_pose
 from hybridtrack.vehicle.params import VehicleParams
@@ -71,13 +70,20 @@ class PurePursuit:
     def last_steer(self) -> float:
         return self._steer
 
-    def steer_for(self, path: np.ndarray, v: float) -> float:
-        """One cycle on a vehicle-frame path (near to far) at speed v [m/s]; raises PathError."""
+    def steer_for(self, path: np.ndarray, v: float, shift_x: float = 0.0, checked: bool = False,
+                  pose: tuple[float, float, float] | None = None) -> float:
+        """One cycle on a path (near to far) at speed v [m/s]; raises PathError.
+
+        The path is in the vehicle frame, or in the world frame with ``pose`` (x, y, yaw of the
+        rear axle). ``shift_x`` [m]: how far the car has driven since the path was measured;
+        ``checked``: the path comes from the HD map, whose waypoints were validated when it was
+        built."""
         if not math.isfinite(v):
             raise ObservationError(f"speed is not finite: {v}")
-        path = check_path(path)
+        if not checked:
+            path = check_path(path)
         ld = lookahead_distance(max(v, 0.0))
-        tx, ty = target_point(path, ld)
+        tx, ty = target_point(path, ld, shift_x, pose)
         if tx <= 0.0:
             raise PathError("the target point is behind the rear axle")
         self.last_target = (tx, ty)
@@ -104,10 +110,8 @@ class PurePursuitVision(PurePursuit):
             raise ObservationError(f"lane measurement is stale ({obs.t - lanes.stamp:.2f} s old)")
         if lanes.path is None:
             return SteeringCommand(None, source=self.name, reason="no vision path")
-        path = lanes.path
-        if lanes.stamp is not None:  # the car moved on since the exposure
-            path = path - np.array([obs.speed * max(obs.t - lanes.stamp, 0.0), 0.0])
-        return SteeringCommand(self.steer_for(path, obs.speed), source=self.name)
+        moved = obs.speed * max(obs.t - lanes.stamp, 0.0) if lanes.stamp is not None else 0.0
+        return SteeringCommand(self.steer_for(lanes.path, obs.speed, moved), source=self.name)
 
 
 class PurePursuitGps(PurePursuit):
@@ -131,8 +135,10 @@ class PurePursuitGps(PurePursuit):
         pose = gnss_pose(obs, self.vehicle.gnss_x, self.utm_zone, self.loc)
         proj = self.hdmap.project(pose.x, pose.y, self._s, window=4.0 if self._s is not None else 8.0)
         self._s = proj.s
-        local = world_to_vehicle(self.hdmap.global_path(proj.s), pose.x, pose.y, pose.yaw)
-        return SteeringCommand(self.steer_for(local, pose.v), source=self.name)
+        # the map path moved into the vehicle frame with the GNSS position and IMU yaw, point by point
+        path = self.hdmap.global_path(proj.s)
+        steer = self.steer_for(path, pose.v, checked=True, pose=(pose.x, pose.y, pose.yaw))
+        return SteeringCommand(steer, source=self.name)
 
 
 @register("pp-vision")

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hybridtrack.errors import ObservationError
 from hybridtrack.maps.scenario import Scenario
 from hybridtrack.trackers.base import Observation, SteeringCommand, register
 from hybridtrack.trackers.geometry import check_path
@@ -42,21 +43,28 @@ def stanley_angle(psi_e: float, e: float, v: float, p: StanleyParams) -> float:
     return p.k1 * psi_e + p.k2 * math.atan(p.k * e / (p.ks + max(v, 0.0)))
 
 
-def nearest_on_spline(points: np.ndarray, x: float, y: float, step: float = 0.1):
-    """(sample (2,), yaw) of the 0.1 m cubic-spline resampling of ``points`` nearest to (x, y)."""
+def nearest_on_spline(points: np.ndarray, x: float, y: float, step: float = 0.1, even: bool | None = None):
+    """(sample (2,), yaw) of the 0.1 m cubic-spline resampling of ``points`` nearest to (x, y).
+
+    ``even``: the points are evenly spaced (the HD map's are); None checks.
+    """
     n = len(points)
-    seg = np.hypot(points[1, 0] - points[0, 0], points[1, 1] - points[0, 1])
-    per = max(1, round(seg / step))
-    spacing = np.hypot(*np.diff(points, axis=0).T)
-    if np.ptp(spacing) > 0.02 * spacing.mean():  # uneven points: the general spline
+    if even is None:
+        spacing = np.hypot(*np.diff(points, axis=0).T)
+        even = bool(np.ptp(spacing) <= 0.02 * spacing.mean())
+    if not even:  # uneven points: the general spline over all samples
         samples, yaw = resample(points, step)
         i = int(np.argmin((samples[:, 0] - x) ** 2 + (samples[:, 1] - y) ** 2))
         return samples[i], float(yaw[i])
-    j = int(np.argmin((points[:, 0] - x) ** 2 + (points[:, 1] - y) ** 2))
+    pts = points.tolist()
+    per = max(1, round(math.hypot(pts[1][0] - pts[0][0], pts[1][1] - pts[0][1]) / step))
+    d2 = [(px - x) ** 2 + (py - y) ** 2 for px, py in pts]
+    j = d2.index(min(d2))
     lo, hi = max(j - 1, 0) * per, min(j + 1, n - 1) * per + 1  # the samples of the two segments beside j
     b, d = _operators(n, per)
     samples = b[lo:hi] @ points
-    i = int(np.argmin((samples[:, 0] - x) ** 2 + (samples[:, 1] - y) ** 2))
+    dx, dy = samples[:, 0] - x, samples[:, 1] - y
+    i = int(np.argmin(dx * dx + dy * dy))
     deriv = d[lo + i] @ points
     return samples[i], math.atan2(deriv[1], deriv[0])
 
@@ -83,12 +91,18 @@ class StanleyGps:
     def last_steer(self) -> float:
         return self._steer
 
-    def steer_for(self, path: np.ndarray, x: float, y: float, yaw: float, v: float) -> float:
-        """One cycle on a UTM path for a rear axle at (x, y) with ``yaw`` at speed v."""
-        path = check_path(path)
+    def steer_for(self, path: np.ndarray, x: float, y: float, yaw: float, v: float, even: bool | None = None) -> float:
+        """One cycle on a UTM path for a rear axle at (x, y) with ``yaw`` at speed v.
+
+        ``even``: the path's points are evenly spaced, as the HD map's validated waypoints are
+        (then the path is not checked again); None: check the path and its spacing."""
+        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(yaw) and math.isfinite(v)):
+            raise ObservationError(f"pose or speed is not finite: {(x, y, yaw, v)}")
+        if even is None:
+            path = check_path(path)
         fx = x + self.vehicle.wheelbase * math.cos(yaw)
         fy = y + self.vehicle.wheelbase * math.sin(yaw)
-        (px, py), path_yaw = nearest_on_spline(path, fx, fy, self.p.step)
+        (px, py), path_yaw = nearest_on_spline(path, fx, fy, self.p.step, even)
         # e > 0: the front axle is right of the path
         e = -(fx - px) * -math.sin(path_yaw) - (fy - py) * math.cos(path_yaw)
         psi_e = wrap_angle(path_yaw - yaw)
@@ -101,8 +115,8 @@ class StanleyGps:
         pose = gnss_pose(obs, self.vehicle.gnss_x, self.utm_zone, self.loc)
         proj = self.hdmap.project(pose.x, pose.y, self._s, window=4.0 if self._s is not None else 8.0)
         self._s = proj.s
-        return SteeringCommand(self.steer_for(self.hdmap.global_path(proj.s), pose.x, pose.y, pose.yaw, pose.v),
-                               source=self.name)
+        path = self.hdmap.global_path(proj.s)  # map waypoints: evenly spaced along the route
+        return SteeringCommand(self.steer_for(path, pose.x, pose.y, pose.yaw, pose.v, even=True), source=self.name)
 
 
 @register("stanley-gps")
