@@ -79,7 +79,8 @@ def evaluate(args) -> dict:
         run = simulate(sc, make(name, change, sc), 0)
         rec = summarize(run, ref)
         expected = PAPER_SUCCESS[name].get(scene, True)
-        out["scenes"][scene] = {"success": rec["success"], "expected": expected, "rmse_steer_deg": rec["rmse_steer_deg"]}
+        out["scenes"][scene] = {"success": rec["success"], "expected": expected,
+                                "rmse_steer_deg": rec["rmse_steer_deg"]}
         admissible &= rec["success"] == expected
         if rec["rmse_steer_deg"] is not None:
             steer_rmse.append(rec["rmse_steer_deg"])
@@ -111,7 +112,8 @@ def main() -> None:
         fails = [s for s, v in r["scenes"].items() if v["success"] != v["expected"]]
         print(f"{r['tracker']:12s} {json.dumps(r['params']):34s} {str(r['admissible']):10s} "
               f"{r['mean_rmse_steer_deg']:9.3f} deg   {r['straight_wheel_std_deg']:6.2f}    {','.join(fails) or '-'}")
-        if r["admissible"] and r["mean_rmse_steer_deg"] < best.get(r["tracker"], {}).get("mean_rmse_steer_deg", math.inf):
+        incumbent = best.get(r["tracker"], {}).get("mean_rmse_steer_deg", math.inf)
+        if r["admissible"] and r["mean_rmse_steer_deg"] < incumbent:
             best[r["tracker"]] = r
     print("\nchosen (smallest mean RMSE(steer) among admissible):")
     defaults = {"pp-vision": asdict(pp.PP_VISION), "pp-gps": asdict(pp.PP_GPS), "stanley-gps": asdict(st.STANLEY)}

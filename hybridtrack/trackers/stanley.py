@@ -36,7 +36,7 @@ class StanleyParams:
     step: float = 0.1  # [m] resampling of the map points
 
 
-STANLEY = StanleyParams(k=1.5, k1=0.35, k2=1.0)  # tuned: tools/tune_trackers.py, docs/trackers.md
+STANLEY = StanleyParams(k=1.5, k1=1.0, k2=1.0)  # tuned: tools/tune_trackers.py, docs/trackers.md
 
 
 def stanley_angle(psi_e: float, e: float, v: float, p: StanleyParams) -> float:
