@@ -116,6 +116,7 @@ class HDMap:
     complex_preview: float = 20.0  # [m] SPEC section 4
     complex_radius: float = 30.0  # [m] R_complex
     _complex: np.ndarray | None = field(default=None, repr=False)
+    _waypoints: dict = field(default_factory=dict, repr=False)
 
     def __post_init__(self):
         n = len(self.route.s)
@@ -202,10 +203,14 @@ class HDMap:
         The points are the map's own waypoints (route samples), starting at the one nearest to s,
         so consecutive points are exactly ``spacing`` apart along the route.
         """
-        r = self.route
         step = max(1, round(spacing / SAMPLE_SPACING))
         i0 = self.index(s)
-        pts = r.xy_view[i0 : i0 + step * (n - 1) + 1 : step]
+        phases = self._waypoints.get(step)
+        if phases is None:  # the route decimated to the spacing, one contiguous array per phase
+            xy = self.route.xy_view
+            phases = self._waypoints[step] = [np.ascontiguousarray(xy[k::step]) for k in range(step)]
+        start = i0 // step
+        pts = phases[i0 % step][start : start + n]
         if len(pts) < n:
             raise PathError(f"no global path: station {s:.1f} m is within {n * spacing:.0f} m of the route's end")
         return pts

@@ -131,6 +131,8 @@ def fix_to_utm(fix: GnssFix, zone: int) -> tuple[float, float]:
     trackers running faster than the receiver read the same fix again)."""
     if not fix.has_position:
         raise ValueError("fix has no position")
+    if fix.utm is not None:
+        return fix.utm
     return _utm(fix.lat, fix.lon, zone)
 
 

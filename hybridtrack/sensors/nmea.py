@@ -33,6 +33,7 @@ class GnssFix:
     course: float | None = None  # [deg] clockwise from north, from RMC
     date: dt.date | None = None  # from RMC
     stamp: float | None = None  # [s] the receiving clock's time of the measurement (simulation time)
+    utm: tuple[float, float] | None = None  # [m] antenna position in UTM, when the receiver side converted it
 
     @property
     def has_position(self) -> bool:

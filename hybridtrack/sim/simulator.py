@@ -21,7 +21,7 @@ from hybridtrack.errors import HybridtrackError
 from hybridtrack.lanes.pipeline import make_frame_pipeline
 from hybridtrack.maps.scenario import Scenario, load_scenario
 from hybridtrack.sensors.camera import CameraFaults, CameraModel, OracleSegmenter
-from hybridtrack.sensors.gnss import GnssConfig, SimulatedGnss, rear_axle_to_antenna, sim_time_of
+from hybridtrack.sensors.gnss import GnssConfig, SimulatedGnss, fix_to_utm, rear_axle_to_antenna, sim_time_of
 from hybridtrack.sensors.imu import ImuConfig, SimulatedImu
 from hybridtrack.sensors.nmea import NmeaReader
 from hybridtrack.sim.longitudinal import SpeedController, SpeedControllerParams
@@ -174,8 +174,9 @@ def simulate(scenario: Scenario | str, tracker: str | Tracker, seed: int = 0, *,
             elif kind == "gnss":
                 for line in payload:
                     fix = reader.feed(line)
-                    if fix is not None:
-                        latest_fix = replace(fix, stamp=sim_time_of(fix))
+                    if fix is not None:  # the vehicle's GNSS driver: stamp and UTM, once per fix
+                        utm = fix_to_utm(fix, sc.utm_zone) if fix.has_position else None
+                        latest_fix = replace(fix, stamp=sim_time_of(fix), utm=utm)
             elif payload.labels is not None:
                 latest_lanes = lane_pipeline(payload)
                 lane_results.append(latest_lanes)

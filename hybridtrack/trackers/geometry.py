@@ -44,8 +44,8 @@ def check_path(path: np.ndarray, name: str = "path") -> np.ndarray:
     return p
 
 
-def target_point(path, ld: float, shift_x: float = 0.0, pose: tuple[float, float, float] | None = None
-                 ) -> tuple[float, float]:
+def target_point(path, ld: float, shift_x: float = 0.0, pose: tuple[float, float, float] | None = None,
+                 start: int = 0) -> tuple[float, float]:
     """The point at distance ``ld`` from the rear axle, interpolated between the two path points
     that bracket ``ld`` (paper: vision path processing). Beyond the path's end: its last point.
 
@@ -53,7 +53,9 @@ def target_point(path, ld: float, shift_x: float = 0.0, pose: tuple[float, float
     metres (the distance driven since it was measured); or, with ``pose`` = (x, y, yaw) of the
     rear axle, in the world frame, each point rotated into the vehicle frame as it is read.
     Plain Python: it stops at the bracket, after half of a 31-point path on average, faster than
-    numpy on so few points. Returns the target in the vehicle frame.
+    numpy on so few points. ``start``: an index known to lie inside the circle (for a map path
+    whose points are 1 m apart from the rear axle on, about ld - 3), where the scan begins.
+    Returns the target in the vehicle frame.
     """
     pts = path.tolist() if isinstance(path, np.ndarray) else path
     if pose is None:
@@ -61,7 +63,16 @@ def target_point(path, ld: float, shift_x: float = 0.0, pose: tuple[float, float
     else:
         c, s, ox, oy = math.cos(pose[2]), math.sin(pose[2]), pose[0], pose[1]
     px = py = pd = 0.0
-    for k, (qx0, qy0) in enumerate(pts):
+    if start > 0:
+        start = min(start, len(pts) - 1)
+        dx, dy = pts[start][0] - ox, pts[start][1] - oy
+        px, py = c * dx + s * dy, c * dy - s * dx
+        pd = math.hypot(px, py)
+        if pd >= ld:  # the hint was wrong: scan from the beginning
+            start, px, py, pd = 0, 0.0, 0.0, 0.0
+        else:
+            start += 1
+    for k, (qx0, qy0) in enumerate(pts[start:], start):
         dx, dy = qx0 - ox, qy0 - oy
         qx, qy = c * dx + s * dy, c * dy - s * dx
         qd = math.hypot(qx, qy)

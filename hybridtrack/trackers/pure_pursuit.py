@@ -71,19 +71,21 @@ class PurePursuit:
         return self._steer
 
     def steer_for(self, path: np.ndarray, v: float, shift_x: float = 0.0, checked: bool = False,
-                  pose: tuple[float, float, float] | None = None) -> float:
+                  pose: tuple[float, float, float] | None = None, spacing: float | None = None) -> float:
         """One cycle on a path (near to far) at speed v [m/s]; raises PathError.
 
         The path is in the vehicle frame, or in the world frame with ``pose`` (x, y, yaw of the
         rear axle). ``shift_x`` [m]: how far the car has driven since the path was measured;
         ``checked``: the path comes from the HD map, whose waypoints were validated when it was
-        built."""
+        built; ``spacing`` [m]: the points' spacing along the path from the rear axle on, if known
+        (the target search then starts near ld)."""
         if not math.isfinite(v):
             raise ObservationError(f"speed is not finite: {v}")
         if not checked:
             path = check_path(path)
         ld = lookahead_distance(max(v, 0.0))
-        tx, ty = target_point(path, ld, shift_x, pose)
+        start = max(int(ld / spacing) - 3, 0) if spacing else 0
+        tx, ty = target_point(path, ld, shift_x, pose, start)
         if tx <= 0.0:
             raise PathError("the target point is behind the rear axle")
         self.last_target = (tx, ty)
@@ -111,7 +113,8 @@ class PurePursuitVision(PurePursuit):
         if lanes.path is None:
             return SteeringCommand(None, source=self.name, reason="no vision path")
         moved = obs.speed * max(obs.t - lanes.stamp, 0.0) if lanes.stamp is not None else 0.0
-        return SteeringCommand(self.steer_for(lanes.path, obs.speed, moved), source=self.name)
+        # the lane pipeline's path: 31 finite points at increasing x, by construction
+        return SteeringCommand(self.steer_for(lanes.path, obs.speed, moved, checked=True), source=self.name)
 
 
 class PurePursuitGps(PurePursuit):
@@ -137,7 +140,7 @@ class PurePursuitGps(PurePursuit):
         self._s = proj.s
         # the map path moved into the vehicle frame with the GNSS position and IMU yaw, point by point
         path = self.hdmap.global_path(proj.s)
-        steer = self.steer_for(path, pose.v, checked=True, pose=(pose.x, pose.y, pose.yaw))
+        steer = self.steer_for(path, pose.v, checked=True, pose=(pose.x, pose.y, pose.yaw), spacing=1.0)
         return SteeringCommand(steer, source=self.name)
 
 

@@ -43,10 +43,12 @@ def stanley_angle(psi_e: float, e: float, v: float, p: StanleyParams) -> float:
     return p.k1 * psi_e + p.k2 * math.atan(p.k * e / (p.ks + max(v, 0.0)))
 
 
-def nearest_on_spline(points: np.ndarray, x: float, y: float, step: float = 0.1, even: bool | None = None):
+def nearest_on_spline(points: np.ndarray, x: float, y: float, step: float = 0.1, even: bool | None = None,
+                      near: int | None = None):
     """(sample (2,), yaw) of the 0.1 m cubic-spline resampling of ``points`` nearest to (x, y).
 
-    ``even``: the points are evenly spaced (the HD map's are); None checks.
+    ``even``: the points are evenly spaced (the HD map's are); None checks. ``near``: the index
+    of a point known to be close (the search then looks at its neighbours only).
     """
     n = len(points)
     if even is None:
@@ -56,10 +58,12 @@ def nearest_on_spline(points: np.ndarray, x: float, y: float, step: float = 0.1,
         samples, yaw = resample(points, step)
         i = int(np.argmin((samples[:, 0] - x) ** 2 + (samples[:, 1] - y) ** 2))
         return samples[i], float(yaw[i])
-    pts = points.tolist()
-    per = max(1, round(math.hypot(pts[1][0] - pts[0][0], pts[1][1] - pts[0][1]) / step))
+    lo_c, hi_c = (0, n) if near is None else (max(near - 4, 0), min(near + 5, n))
+    pts = points[lo_c:hi_c].tolist()
+    (ax, ay), (bx, by) = points[0], points[1]
+    per = max(1, round(math.hypot(bx - ax, by - ay) / step))
     d2 = [(px - x) ** 2 + (py - y) ** 2 for px, py in pts]
-    j = d2.index(min(d2))
+    j = lo_c + d2.index(min(d2))
     lo, hi = max(j - 1, 0) * per, min(j + 1, n - 1) * per + 1  # the samples of the two segments beside j
     b, d = _operators(n, per)
     samples = b[lo:hi] @ points
@@ -102,7 +106,9 @@ class StanleyGps:
             path = check_path(path)
         fx = x + self.vehicle.wheelbase * math.cos(yaw)
         fy = y + self.vehicle.wheelbase * math.sin(yaw)
-        (px, py), path_yaw = nearest_on_spline(path, fx, fy, self.p.step, even)
+        # the map path starts at the rear axle's waypoint: the front axle is about L further on
+        near = round(self.vehicle.wheelbase) if even else None
+        (px, py), path_yaw = nearest_on_spline(path, fx, fy, self.p.step, even, near)
         # e > 0: the front axle is right of the path
         e = -(fx - px) * -math.sin(path_yaw) - (fy - py) * math.cos(path_yaw)
         psi_e = wrap_angle(path_yaw - yaw)
