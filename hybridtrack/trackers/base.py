@@ -88,4 +88,5 @@ def make_tracker(name: str, params: VehicleParams, scenario: Scenario) -> Tracke
 
 def _load_builtins() -> None:
     # importing the modules registers their trackers
+    from hybridtrack.observer import hybrid  # noqa: F401
     from hybridtrack.trackers import pure_pursuit, reference, stanley  # noqa: F401

@@ -1,0 +1,1 @@
+"""The observer: reliability signals and the hybrid trackers that hand control between trackers."""

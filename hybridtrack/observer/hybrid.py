@@ -1,0 +1,147 @@
+"""The hybrid trackers (paper section III-E, Table 3).
+
+All three trackers run every cycle (each at its own rate: the GPS ones hold their last command
+between their cycles); the observer hands control to one:
+
+| GPS reliability | HD-map road info (complex) | lane reliability | tracker |
+|---|---|---|---|
+| 0 | * | * | pp-vision |
+| 1 | 1 | * | stanley-gps |
+| 1 | 0 | 1 | pp-vision |
+| 1 | 0 | 0 | pp-gps |
+
+GPS unreliable and no vision path: no command, the named degraded state (hold, then a
+minimal-risk stop) takes over in the simulator.
+
+- ``hybrid-paper``: Table 3 exactly, instant switch.
+- ``hybrid``: the same table, with a minimum dwell time against chattering, and a bumpless
+  handover: the incoming tracker's filter starts from the current steering and its command is
+  blended in over ``blend_time``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from hybridtrack.errors import HybridtrackError
+from hybridtrack.maps.scenario import Scenario
+from hybridtrack.observer.reliability import gps_reliable, lane_reliable
+from hybridtrack.trackers.base import Observation, SteeringCommand, register
+from hybridtrack.trackers.pure_pursuit import PP_VISION, PurePursuitGps, PurePursuitVision
+from hybridtrack.trackers.stanley import StanleyGps
+from hybridtrack.vehicle.params import VehicleParams
+
+
+@dataclass(frozen=True)
+class HybridParams:
+    rate_hz: float = 20.0  # [Hz] the observer's cycle (pp-vision's rate)
+    dwell: float = 0.0  # [s] minimum time with one tracker before another may take over
+    blend_time: float = 0.0  # [s] cross-fade from the outgoing to the incoming command
+    bumpless: bool = False  # start the incoming tracker's filter at the current steering
+
+
+PAPER = HybridParams()
+IMPROVED = HybridParams(dwell=1.0, blend_time=0.5, bumpless=True)
+
+
+def select(gps_ok: bool, complex_road: bool, lanes_ok: bool) -> str:
+    """Paper Table 3."""
+    if not gps_ok:
+        return "pp-vision"
+    if complex_road:
+        return "stanley-gps"
+    return "pp-vision" if lanes_ok else "pp-gps"
+
+
+class Hybrid:
+    needs = frozenset({"gnss", "imu", "camera"})
+
+    def __init__(self, name: str, vehicle: VehicleParams, scenario: Scenario, params: HybridParams):
+        self.name = name
+        self.p = params
+        self.rate_hz = params.rate_hz
+        self.hdmap = scenario.hdmap
+        self.trackers = {
+            "pp-vision": PurePursuitVision(vehicle, PP_VISION),
+            "pp-gps": PurePursuitGps(vehicle, scenario),
+            "stanley-gps": StanleyGps(vehicle, scenario),
+        }
+        self.reset()
+
+    def reset(self, steer: float = 0.0) -> None:
+        for t in self.trackers.values():
+            t.reset(steer)
+        self.active: str | None = None
+        self._since = -1e9
+        self._blend_from: float | None = None
+        self._blend_start = 0.0
+        self._last: dict[str, SteeringCommand] = {}
+        self._next_run = dict.fromkeys(self.trackers, -1e9)
+        self._steer = steer
+        self.switches: list[dict] = []
+
+    @property
+    def last_steer(self) -> float:
+        return self._steer
+
+    def _run_all(self, obs: Observation) -> None:
+        """Every tracker computes its command at its own rate from the same observation."""
+        for name, trk in self.trackers.items():
+            if obs.t + 1e-9 < self._next_run[name]:
+                continue
+            self._next_run[name] = obs.t + 1.0 / trk.rate_hz - 1e-6
+            try:
+                self._last[name] = trk.command(obs)
+            except HybridtrackError as exc:
+                self._last[name] = SteeringCommand(None, source=name, reason=str(exc))
+
+    def _road_is_complex(self) -> bool:
+        s = self.trackers["pp-gps"]._s  # the station the GPS trackers last matched
+        return self.hdmap.is_complex(s) if s is not None else False
+
+    def command(self, obs: Observation) -> SteeringCommand:
+        self._run_all(obs)
+        gps_ok = gps_reliable(obs.gnss, obs.t)
+        lanes_ok = lane_reliable(obs.lanes)
+        wanted = select(gps_ok, self._road_is_complex(), lanes_ok)
+        why = f"gps={int(gps_ok)} map={int(self._road_is_complex())} lane={int(lanes_ok)}"
+        if wanted != self.active and self.active is not None and obs.t - self._since < self.p.dwell:
+            wanted = self.active  # dwell: no switch yet
+        if wanted != self.active:
+            if self.p.bumpless and self.active is not None:
+                self.trackers[wanted].reset(self._steer)
+                self._last[wanted] = self._fresh(wanted, obs)
+            incoming = self._last.get(wanted)
+            jump = None if incoming is None or incoming.steer is None else incoming.steer - self._steer
+            self.switches.append({"t": obs.t, "from": self.active, "to": wanted, "why": why, "steer_jump": jump})
+            self._blend_from = self._steer if self.p.blend_time > 0 and self.active is not None else None
+            self._blend_start = obs.t
+            self.active, self._since = wanted, obs.t
+        cmd = self._last.get(wanted)
+        if cmd is None or cmd.steer is None:
+            reason = "degraded: GPS unreliable and no vision path" if not gps_ok else (cmd.reason if cmd else "")
+            return SteeringCommand(None, source=wanted, reason=reason)
+        steer = cmd.steer
+        if self._blend_from is not None:
+            a = min((obs.t - self._blend_start) / self.p.blend_time, 1.0)
+            steer = (1.0 - a) * self._blend_from + a * steer
+            if a >= 1.0:
+                self._blend_from = None
+        self._steer = steer
+        return SteeringCommand(steer, source=wanted, reason=why)
+
+    def _fresh(self, name: str, obs: Observation) -> SteeringCommand:
+        try:
+            return self.trackers[name].command(obs)
+        except HybridtrackError as exc:
+            return SteeringCommand(None, source=name, reason=str(exc))
+
+
+@register("hybrid-paper")
+def _make_paper(vehicle: VehicleParams, scenario: Scenario) -> Hybrid:
+    return Hybrid("hybrid-paper", vehicle, scenario, PAPER)
+
+
+@register("hybrid")
+def _make_improved(vehicle: VehicleParams, scenario: Scenario) -> Hybrid:
+    return Hybrid("hybrid", vehicle, scenario, IMPROVED)

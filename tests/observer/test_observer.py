@@ -1,0 +1,59 @@
+import pytest
+
+from hybridtrack.observer.hybrid import select
+from hybridtrack.observer.reliability import gps_reliable
+from hybridtrack.sensors.nmea import NmeaReader, fix_from_gga, format_gga, parse_sentence
+from hybridtrack.sim import simulate
+
+
+def _fix(line, stamp=None):
+    from dataclasses import replace
+
+    fix = fix_from_gga(parse_sentence(line))
+    return replace(fix, stamp=stamp)
+
+
+@pytest.mark.parametrize(("quality", "hdop", "expected"), [(4, 0.8, True), (4, 2.9, True), (4, 3.0, False),
+                                                            (5, 0.8, False), (1, 0.8, False), (2, 0.8, False),
+                                                            (0, 99.9, False)])
+def test_gps_reliability_is_paper_table_2(quality, hdop, expected):
+    lat, lon = (None, None) if quality == 0 else (35.7, 128.45)
+    assert gps_reliable(_fix(format_gga(10.0, lat, lon, quality, hdop, 12))) is expected
+
+
+def test_gps_reliability_on_real_receivers(shared_data):
+    for log, expected in (("nmea-rtk.log", {2: False, 4: True}), ("skytraq-PX1172RH_DS.log", {5: False})):
+        with open(shared_data / "nmea" / log) as f:
+            fixes = NmeaReader().read_lines(f)
+        for fix in fixes:
+            assert gps_reliable(fix) is expected[fix.quality]
+
+
+def test_bad_and_stale_fixes_are_unreliable():
+    good = format_gga(10.0, 35.7, 128.45, 4, 0.8, 12)
+    reader = NmeaReader()
+    assert reader.feed(good[:-2] + "00") is None and reader.rejected == 1  # checksum
+    assert reader.feed(good[:30]) is None and reader.rejected == 2  # truncated
+    assert gps_reliable(None) is False
+    assert gps_reliable(_fix(good, stamp=1.0), now=5.0) is False  # 4 s old
+    assert gps_reliable(_fix(good, stamp=4.9), now=5.0) is True
+
+
+@pytest.mark.parametrize(("gps", "complex_road", "lanes", "tracker"), [
+    (False, False, False, "pp-vision"), (False, True, True, "pp-vision"),
+    (True, True, True, "stanley-gps"), (True, True, False, "stanley-gps"),
+    (True, False, True, "pp-vision"), (True, False, False, "pp-gps"),
+])
+def test_selection_is_paper_table_3(gps, complex_road, lanes, tracker):
+    assert select(gps, complex_road, lanes) == tracker
+
+
+@pytest.mark.parametrize("name", ["hybrid-paper", "hybrid"])
+def test_hybrid_trackers_hand_over_on_the_roundabout_and_in_the_tunnel(name):
+    rb = simulate("roundabout", name, seed=0)
+    assert rb.success, rb.failure_reason
+    assert "stanley-gps" in rb.active_names  # the complex road is Stanley's
+    tn = simulate("tunnel", name, seed=0)
+    assert tn.success, tn.failure_reason
+    inside = (tn.s > tn.scenario.gnss_zones[0].start + 5) & (tn.s < tn.scenario.gnss_zones[0].end)
+    assert {tn.active_names[i] for i in set(tn.active[inside]) if i >= 0} == {"pp-vision"}
