@@ -4,4 +4,4 @@ description: >-
   shuttle route, plus the high-speed circuit), with each scene's lanes, markings, tags, GNSS
   zones and speeds.
 origin: {lat: 35.7000, lon: 128.4500, heading_deg: 90.0}
-parts: [straight, slight_curve, junctions, steep_curve, roundabout, tunnel, intersection, circuit]
+parts: [straight, slight_curve, junctions, steep_curve, roundabout, intersection, tunnel, circuit]
