@@ -96,7 +96,7 @@ class Hybrid:
                 self._last[name] = SteeringCommand(None, source=name, reason=str(exc))
 
     def _road_is_complex(self) -> bool:
-        s = self.trackers["pp-gps"]._s  # the station the GPS trackers last matched
+        s = self.trackers["pp-gps"].client.s  # the station the GPS trackers last matched
         return self.hdmap.is_complex(s) if s is not None else False
 
     def command(self, obs: Observation) -> SteeringCommand:

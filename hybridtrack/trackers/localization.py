@@ -55,3 +55,25 @@ def gnss_pose(obs: Observation, lever_x: float, utm_zone: int, params: Localizat
     x, y = antenna_to_rear_axle(ax, ay, imu.yaw, lever_x)
     step = obs.speed * max(age, 0.0)
     return Pose(x + step * math.cos(imu.yaw), y + step * math.sin(imu.yaw), imu.yaw, obs.speed)
+
+
+class GpsPathClient:
+    """What both GPS trackers do first each cycle: the pose from GNSS and IMU, its station on the
+    HD map (followed from the last one), and the map's 30 waypoints ahead of it."""
+
+    def __init__(self, hdmap, lever_x: float, utm_zone: int, params: LocalizationParams | None = None):
+        self.hdmap = hdmap
+        self.lever_x = lever_x
+        self.utm_zone = utm_zone
+        self.params = params or LocalizationParams()
+        self.reset()
+
+    def reset(self) -> None:
+        self.s: float | None = None  # [m] the station last matched
+
+    def locate(self, obs: Observation):
+        """(pose, waypoints (30, 2) UTM); raises ObservationError or PathError."""
+        pose = gnss_pose(obs, self.lever_x, self.utm_zone, self.params)
+        proj = self.hdmap.project(pose.x, pose.y, self.s, window=4.0 if self.s is not None else 8.0)
+        self.s = proj.s
+        return pose, self.hdmap.global_path(proj.s)

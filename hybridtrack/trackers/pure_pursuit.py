@@ -23,7 +23,7 @@ from hybridtrack.trackers.geometry import (
     pure_pursuit_angle,
     target_point,
 )
-from hybridtrack.trackers.localization import LocalizationParams, check_motion, gnss_pose
+from hybridtrack.trackers.localization import GpsPathClient, LocalizationParams, check_motion
 from hybridtrack.vehicle.params import VehicleParams
 
 
@@ -125,21 +125,16 @@ class PurePursuitGps(PurePursuit):
 
     def __init__(self, vehicle: VehicleParams, scenario: Scenario, params: PurePursuitParams = PP_GPS,
                  localization: LocalizationParams | None = None):
-        self.hdmap = scenario.hdmap
-        self.utm_zone = scenario.utm_zone
-        self.loc = localization or LocalizationParams()
+        self.client = GpsPathClient(scenario.hdmap, vehicle.gnss_x, scenario.utm_zone, localization)
         super().__init__(vehicle, params)
 
     def reset(self, steer: float = 0.0) -> None:
         super().reset(steer)
-        self._s: float | None = None
+        self.client.reset()
 
     def command(self, obs: Observation) -> SteeringCommand:
-        pose = gnss_pose(obs, self.vehicle.gnss_x, self.utm_zone, self.loc)
-        proj = self.hdmap.project(pose.x, pose.y, self._s, window=4.0 if self._s is not None else 8.0)
-        self._s = proj.s
+        pose, path = self.client.locate(obs)
         # the map path moved into the vehicle frame with the GNSS position and IMU yaw, point by point
-        path = self.hdmap.global_path(proj.s)
         steer = self.steer_for(path, pose.v, checked=True, pose=(pose.x, pose.y, pose.yaw), spacing=1.0)
         return SteeringCommand(steer, source=self.name)
 

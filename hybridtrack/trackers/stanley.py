@@ -20,7 +20,7 @@ from hybridtrack.errors import ObservationError
 from hybridtrack.maps.scenario import Scenario
 from hybridtrack.trackers.base import Observation, SteeringCommand, register
 from hybridtrack.trackers.geometry import check_path
-from hybridtrack.trackers.localization import LocalizationParams, gnss_pose
+from hybridtrack.trackers.localization import GpsPathClient, LocalizationParams
 from hybridtrack.trackers.spline import _operators, resample
 from hybridtrack.units import wrap_angle
 from hybridtrack.vehicle.params import VehicleParams
@@ -80,16 +80,14 @@ class StanleyGps:
     def __init__(self, vehicle: VehicleParams, scenario: Scenario, params: StanleyParams = STANLEY,
                  localization: LocalizationParams | None = None):
         self.vehicle = vehicle
-        self.hdmap = scenario.hdmap
-        self.utm_zone = scenario.utm_zone
+        self.client = GpsPathClient(scenario.hdmap, vehicle.gnss_x, scenario.utm_zone, localization)
         self.p = params
         self.rate_hz = params.rate_hz
-        self.loc = localization or LocalizationParams()
         self.reset()
 
     def reset(self, steer: float = 0.0) -> None:
         self._steer = steer
-        self._s: float | None = None
+        self.client.reset()
 
     @property
     def last_steer(self) -> float:
@@ -118,10 +116,7 @@ class StanleyGps:
         return self._steer
 
     def command(self, obs: Observation) -> SteeringCommand:
-        pose = gnss_pose(obs, self.vehicle.gnss_x, self.utm_zone, self.loc)
-        proj = self.hdmap.project(pose.x, pose.y, self._s, window=4.0 if self._s is not None else 8.0)
-        self._s = proj.s
-        path = self.hdmap.global_path(proj.s)  # map waypoints: evenly spaced along the route
+        pose, path = self.client.locate(obs)  # map waypoints: evenly spaced along the route
         return SteeringCommand(self.steer_for(path, pose.x, pose.y, pose.yaw, pose.v, even=True), source=self.name)
 
 
