@@ -68,7 +68,7 @@ def bench(
     workers: Annotated[int, typer.Option(help="processes (default: both cores)")] = 2,
 ) -> None:
     """The paper's benchmark: every tracker on every scenario, in the paper's table layout."""
-    from hybridtrack.cli.tables import runs_table
+    from hybridtrack.cli.tables import comfort_table, paper_table
     from hybridtrack.maps.scenario import builtin_names
     from hybridtrack.sim.runner import run_bench
     from hybridtrack.trackers.base import tracker_names
@@ -83,7 +83,10 @@ def bench(
             bar.update(task, completed=done, total=total, description=what)
 
         records = run_bench(scenarios_, trackers_, seed, perception, workers, plots, progress)
-    console.print(runs_table(records, title=f"hybridtrack bench (seed {seed}, perception {perception})"))
+    title = (f"Tracking and stability, the paper's layout (seed {seed}, perception {perception}); "
+             "(x) = shadow-mode RMSE(steer) of a failed run")
+    console.print(paper_table(records, title=title))
+    console.print(comfort_table(records, title="Comfort and switching"))
     failed = [r for r in records if not r["success"]]
     for r in failed:
         console.print(f"[red]{r['scenario']} / {r['tracker']}:[/red] {r['failure_reason']}")

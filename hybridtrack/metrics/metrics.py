@@ -84,6 +84,15 @@ def switches(r: SimResult) -> int:
     return int(np.count_nonzero(np.diff(a))) if len(a) > 1 else 0
 
 
+def max_switch_jump_deg(r: SimResult) -> float | None:
+    """The largest change of the steering command [deg] in a cycle where control changed hands."""
+    a = r.active
+    idx = np.flatnonzero((a[1:] != a[:-1]) & (a[1:] >= 0) & (a[:-1] >= 0)) + 1
+    if not len(idx):
+        return None
+    return deg(float(np.max(np.abs(r.steer_cmd[idx] - r.steer_cmd[idx - 1]))))
+
+
 def rmse_steer_deg(r: SimResult, ref_s: np.ndarray, ref_steer: np.ndarray) -> float:
     """RMS of (command - the reference driver's command at the same station) [deg]."""
     order = np.argsort(ref_s, kind="stable")
@@ -126,6 +135,7 @@ def summarize(r: SimResult, reference: SimResult | None = None, shadow: ShadowTr
     else:
         out.update({k: None for k in TRACKING_KEYS})
     out["switches"] = switches(r)
+    out["max_switch_jump_deg"] = max_switch_jump_deg(r)
     out["step_time_us_median"] = float(np.median(r.control_us)) if len(r.control_us) else None
     if r.tracker == "reference":
         out["rmse_steer_shadow_deg"] = 0.0  # the reference is its own shadow

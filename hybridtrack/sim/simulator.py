@@ -252,6 +252,7 @@ def simulate(scenario: Scenario | str, tracker: str | Tracker, seed: int = 0, *,
         control_t=np.asarray(control_t), control_us=np.asarray(control_us), shadows=shadows_out,
         success=success, failed_at_m=failed_at, failure_reason=reason, finish_m=finish,
         lanes=LaneTrace.collect(lane_results, lane_arrivals, dropped_frames) if use_camera else None,
+        extras={"switch_log": list(getattr(driver, "switches", []))},
     )
 
 

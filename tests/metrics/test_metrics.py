@@ -85,3 +85,20 @@ def test_summary_has_every_key_and_nulls_tracking_metrics_of_a_failed_run():
     assert bad["success"] is False and bad["failed_at_m"] == 9.0
     assert all(bad[k] is None for k in TRACKING_KEYS)
     assert bad["switches"] == 0 and bad["failure_reason"] == "test"
+
+
+def test_largest_steering_jump_at_a_switch():
+    steer = np.zeros(1000)
+    steer[300:] = 0.01  # a 0.01 rad step exactly when control changes hands
+    active = np.array([0] * 300 + [1] * 700)
+    assert m.max_switch_jump_deg(make_result(steer=steer, active=active)) == pytest.approx(math.degrees(0.01))
+    assert m.max_switch_jump_deg(make_result()) is None
+
+
+def test_the_papers_numbers_are_at_hand():
+    from hybridtrack.metrics.paper import paper_result
+
+    assert paper_result("roundabout", "stanley-gps")["rmse_steer_deg"] == 5.912
+    assert paper_result("tunnel", "hybrid-paper") == paper_result("tunnel", "hybrid")
+    assert paper_result("roundabout", "pp-gps")["success"] is False
+    assert paper_result("circuit", "hybrid") is None
