@@ -62,31 +62,40 @@ def bench(
     scenario: Annotated[list[str] | None, typer.Option(help="scenario (repeatable); default: all built-ins")] = None,
     tracker: Annotated[list[str] | None, typer.Option(help="tracker (repeatable); default: all")] = None,
     seed: Annotated[int, typer.Option(help="seed of every noise source")] = 0,
+    seeds: Annotated[int, typer.Option(help="repeat every run over seeds seed .. seed + N - 1")] = 1,
     perception: Annotated[str, typer.Option(help="oracle | enet")] = "oracle",
     json_path: Annotated[Path | None, typer.Option("--json", help='write {"runs": [...]} here')] = None,
     plots: Annotated[Path | None, typer.Option(help="write one PNG per scenario into this folder")] = None,
     workers: Annotated[int, typer.Option(help="processes (default: both cores)")] = 2,
 ) -> None:
     """The paper's benchmark: every tracker on every scenario, in the paper's table layout."""
-    from hybridtrack.cli.tables import comfort_table, paper_table
+    from hybridtrack.cli.tables import comfort_table, paper_table, seeds_table
     from hybridtrack.maps.scenario import builtin_names
     from hybridtrack.sim.runner import run_bench
     from hybridtrack.trackers.base import tracker_names
 
     scenarios_ = scenario or builtin_names()
     trackers_ = tracker or tracker_names()
+    if seeds < 1:
+        raise HybridtrackError("--seeds must be at least 1")
+    records: list[dict] = []
     with Progress(TextColumn("[bold]bench"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                   TextColumn("{task.description}"), console=err_console, transient=True) as bar:
         task = bar.add_task("", total=None)
+        for k in range(seeds):
+            def progress(done: int, total: int, what: str, k=k) -> None:
+                bar.update(task, completed=k * total + done, total=seeds * total,
+                           description=f"seed {seed + k}: {what}")
 
-        def progress(done: int, total: int, what: str) -> None:
-            bar.update(task, completed=done, total=total, description=what)
-
-        records = run_bench(scenarios_, trackers_, seed, perception, workers, plots, progress)
-    title = (f"Tracking and stability, the paper's layout (seed {seed}, perception {perception}); "
-             "(x) = shadow-mode RMSE(steer) of a failed run")
-    console.print(paper_table(records, title=title))
-    console.print(comfort_table(records, title="Comfort and switching"))
+            plot_dir = plots if k == 0 else None  # pictures of the first seed
+            records += run_bench(scenarios_, trackers_, seed + k, perception, workers, plot_dir, progress)
+    if seeds == 1:
+        title = (f"Tracking and stability, the paper's layout (seed {seed}, perception {perception}); "
+                 "(x) = shadow-mode RMSE(steer) of a failed run")
+        console.print(paper_table(records, title=title))
+        console.print(comfort_table(records, title="Comfort and switching"))
+    else:
+        console.print(seeds_table(records, title=f"{seeds} seeds from {seed}: success rate, mean +- std"))
     failed = [r for r in records if not r["success"]]
     for r in failed:
         console.print(f"[red]{r['scenario']} / {r['tracker']}:[/red] {r['failure_reason']}")

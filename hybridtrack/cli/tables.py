@@ -116,3 +116,33 @@ def comfort_table(records: list[dict], title: str = "") -> Table:
         last = rec["scenario"]
         table.add_row(scene, rec["tracker"], *(fmt(rec.get(k), d) for k, _, d in COMFORT_COLUMNS))
     return table
+
+
+SEED_COLUMNS = ("rmse_lateral_m", "distance_m", "rmse_steer_deg", "max_cross_track_m", "max_switch_jump_deg")
+
+
+def seeds_table(records: list[dict], title: str = "") -> Table:
+    """Over several seeds: success rate, and mean +- standard deviation of the successful runs."""
+    import numpy as np
+
+    groups: dict[tuple[str, str], list[dict]] = {}
+    for rec in records:
+        groups.setdefault((rec["scenario"], rec["tracker"]), []).append(rec)
+    table = Table(title=title or None)
+    table.add_column("Scene")
+    table.add_column("Method")
+    table.add_column("success", justify="right")
+    for k in SEED_COLUMNS:
+        table.add_column(escape(k), justify="right")
+    last = None
+    for (scene, tracker), recs in groups.items():
+        if last is not None and scene != last:
+            table.add_section()
+        cells = []
+        for k in SEED_COLUMNS:
+            vals = np.array([r[k] for r in recs if r.get(k) is not None], dtype=float)
+            cells.append("-" if not len(vals) else f"{vals.mean():.3f} +- {vals.std():.3f}")
+        ok = sum(bool(r["success"]) for r in recs)
+        table.add_row(scene if scene != last else "", tracker, f"{ok}/{len(recs)}", *cells)
+        last = scene
+    return table

@@ -108,3 +108,10 @@ def test_lanes_process_bad_file_exits_nonzero_without_traceback(tmp_path, conten
         path.write_text(content)
     proc = run_cli("lanes", "process", str(path), check=False)
     assert proc.returncode != 0 and "label image" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_bench_over_seeds_reports_every_run(tmp_path):
+    out = tmp_path / "seeds.json"
+    proc = run_cli("bench", "--scenario", "straight", "--tracker", "reference", "--seeds", "2", "--json", str(out))
+    assert "2/2" in proc.stdout
+    assert [r["seed"] for r in json.loads(out.read_text())["runs"]] == [0, 1]
