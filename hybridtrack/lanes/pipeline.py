@@ -150,8 +150,7 @@ class LaneProcessor:
         self._row_x = tv.x0 + (tv.v0 - np.arange(tv.size)) * tv.sx  # [m] x of every top-view row
         self._col_y = (tv.u0 - np.arange(tv.size)) * tv.sy  # [m] y of every top-view column
         self._rows = self._visible_rows(homography is None)
-        self._pad_cache: dict[bytes, tuple] = {}
-        self._degree_spans = np.array(self.config.degree_spans)[:, None]
+        self._pad_cache: dict[tuple, tuple] = {}
         self._tie = 1.0 + self.config.simpler_margin
         # differences below 5 % of the pixel quantisation variance (sy^2 / 12) are noise
         self._var_floor = 0.05 * tv.sy**2 / 12.0
@@ -175,14 +174,13 @@ class LaneProcessor:
         self.lane_width = self.config.lane_width
 
     # --- stages ---
-    def _padding(self, valid: np.ndarray):
+    def _padding(self, valid: tuple[bool, ...]):
         """Masks that pad each degree's system to 4 x 4 (cached per pattern of present lanes)."""
-        key = valid.tobytes()
-        hit = self._pad_cache.get(key)
+        hit = self._pad_cache.get(valid)
         if hit is None:
-            use = self._pad_block * valid[None, :, None, None]  # (3, 5, 4, 4)
+            use = self._pad_block * np.array(valid, dtype=float)[None, :, None, None]  # (3, 5, 4, 4)
             hit = (use, (1.0 - use) * self._eye4, use[..., 0])
-            self._pad_cache[key] = hit
+            self._pad_cache[valid] = hit
         return hit
 
     def _visible_rows(self, from_camera: bool) -> int:
@@ -252,14 +250,14 @@ class LaneProcessor:
         vy_fit, vy_val = m[1, :, 0, :4], m[1, :, 1, :4]
         yy_val = m[2, :, 1, 0]
         n_lr = per_row[0].reshape(nl, rows)
-        counts = (m[0, :, 0, 0] + m[0, :, 1, 0]).round().astype(int)
         seen = n_lr > 0
         first_row = seen.argmax(axis=1)  # the farthest row of each lane
         last_row = rows - 1 - seen[:, ::-1].argmax(axis=1)  # its nearest row
-        hi_x, lo_x = self._row_x[first_row], self._row_x[last_row]
-        span = hi_x - lo_x  # meaningless for an empty lane, which fails the count test first
-        valid = (counts >= cfg.min_pixels) & (span >= cfg.min_span)
-        valid[0] = False
+        # per lane, few numbers: plain Python from here is faster than more numpy calls
+        counts = n_lr.sum(axis=1).tolist()
+        hi_all, lo_all = self._row_x[first_row].tolist(), self._row_x[last_row].tolist()
+        span = [h - lo for h, lo in zip(hi_all, lo_all, strict=True)]  # meaningless for an empty lane
+        valid = tuple(k > 0 and counts[k] >= cfg.min_pixels and span[k] >= cfg.min_span for k in range(nl))
         # each degree's (d+1) system padded to 4 x 4 with identity; an absent lane solves identity
         use, eye_rest, use_rhs = self._padding(valid)
         a = use * gram_fit + eye_rest  # (3, 5, 4, 4)
@@ -269,26 +267,25 @@ class LaneProcessor:
         c_gram = (coefs[..., None, :] @ gram_val)[..., 0, :]  # (3, 5, 4): c' G per degree and lane
         rss = yy_val + (coefs * (c_gram - 2.0 * vy_val)).sum(-1)
         mean_r = (vy_val[:, 0] - c_gram[..., 0]) / n_val  # G[0, j] = sum t^j, so c' G[:, 0] = sum of the fit
-        # a short piece of line cannot carry a curvature (or its change): degree by visible extent
-        allowed = valid & (span >= self._degree_spans)  # (3, 5)
-        var_all = np.where(allowed, np.maximum(rss / n_val - mean_r**2, 0.0), np.inf)
-        # the smallest held-out variance; a higher degree must beat a lower one by a margin
-        best = (var_all <= var_all.min(axis=0) * self._tie + self._var_floor).argmax(axis=0)
+        variances = (rss / n_val - mean_r**2).T.tolist()  # (5, 3) held-out residual variance
         metric = coefs @ self._t_to_x.T  # (3, 5, 4): coefficients in x, lowest power first
-        lo_all, hi_all = lo_x.tolist(), hi_x.tolist()
         lanes = []
         for lab_id in LANE_LABELS:
+            c = int(round(counts[lab_id]))
             if not valid[lab_id]:
-                c = int(counts[lab_id])
                 reason = (f"{c} pixels (< {cfg.min_pixels})" if c < cfg.min_pixels
                           else f"visible over {span[lab_id]:.1f} m (< {cfg.min_span:.1f} m)")
                 lanes.append(LaneFit(label=lab_id, present=False, pixels=c, reason=reason))
                 continue
-            k = int(best[lab_id])
+            # a short piece of line cannot carry a curvature (or its change): degree by visible extent
+            var = [max(v, 0.0) if span[lab_id] >= need else math.inf
+                   for v, need in zip(variances[lab_id], cfg.degree_spans, strict=True)]
+            # the smallest held-out variance; a higher degree must beat a lower one by a margin
+            bar = min(var) * self._tie + self._var_floor
+            k = next(i for i, v in enumerate(var) if v <= bar)
             lanes.append(LaneFit(label=lab_id, present=True, degree=DEGREES[k],
-                                 coefficients=tuple(metric[k, lab_id].tolist()),
-                                 variance=float(var_all[k, lab_id]), variances=tuple(var_all[:, lab_id].tolist()),
-                                 pixels=int(counts[lab_id]), span=(lo_all[lab_id], hi_all[lab_id])))
+                                 coefficients=tuple(metric[k, lab_id].tolist()), variance=var[k],
+                                 variances=tuple(var), pixels=c, span=(lo_all[lab_id], hi_all[lab_id])))
         return tuple(lanes)
 
     def path(self, lanes: tuple[LaneFit, ...]) -> tuple[np.ndarray | None, str, list | None]:
@@ -324,12 +321,11 @@ class LaneProcessor:
         else:
             return None, "none", None
         step = (x_end - x0) / (N_POINTS - 1)
-        pts = []
-        for i in range(N_POINTS):
-            x = x0 + i * step
-            p = c if x <= x_both else beyond
-            pts.append((x, ((p[3] * x + p[2]) * x + p[1]) * x + p[0]))
-        return np.array(pts), source, c
+        c0, c1, c2, c3 = c
+        b0, b1, b2, b3 = beyond
+        xs = [x0 + i * step for i in range(N_POINTS)]
+        ys = [((c3 * x + c2) * x + c1) * x + c0 if x <= x_both else ((b3 * x + b2) * x + b1) * x + b0 for x in xs]
+        return np.array((xs, ys)).T, source, c
 
     def process(self, labels: np.ndarray, stamp: float | None = None, timed: bool = False,
                 validate: bool = True) -> LaneResult:
