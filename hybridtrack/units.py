@@ -46,11 +46,6 @@ def deg(rad):
     return np.degrees(rad) if isinstance(rad, np.ndarray) else math.degrees(rad)
 
 
-def rad(degrees):
-    """Degrees -> radians (edges only)."""
-    return np.radians(degrees) if isinstance(degrees, np.ndarray) else math.radians(degrees)
-
-
 def kmh_to_mps(kmh: float) -> float:
     return kmh / KMH_PER_MPS
 
@@ -75,8 +70,3 @@ def yaw_to_course_deg(yaw: float) -> float:
 def course_deg_to_yaw(course_deg: float) -> float:
     """Course over ground (clockwise from north, deg) -> yaw (CCW from east, rad, wrapped)."""
     return wrap_angle(math.radians(90.0 - course_deg))
-
-
-def road_wheel_to_steering_wheel(delta: float, ratio: float) -> float:
-    """Road-wheel angle -> steering-wheel angle (same unit), with the steering ratio."""
-    return delta * ratio

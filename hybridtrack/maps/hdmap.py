@@ -117,6 +117,7 @@ class HDMap:
     complex_radius: float = 30.0  # [m] R_complex
     _complex: np.ndarray | None = field(default=None, repr=False)
     _waypoints: dict = field(default_factory=dict, repr=False)
+    _scalars: tuple | None = field(default=None, repr=False)
 
     def __post_init__(self):
         n = len(self.route.s)
@@ -161,22 +162,24 @@ class HDMap:
         """Follow the route from a nearby station with a few scalar steps (the common case of a
         vehicle that moved less than a few metres since the last query); None if it does not
         settle, then the caller searches a window."""
-        r = self.route
-        xs, ys, yaws, ss = r.x, r.y, r.yaw, r.s
+        if self._scalars is None:  # plain lists: scalar access is several times faster than numpy's
+            r = self.route
+            self._scalars = (r.x.tolist(), r.y.tolist(), np.cos(r.yaw).tolist(), np.sin(r.yaw).tolist(),
+                             r.s.tolist(), r.yaw.tolist())
+        xs, ys, cs, sns, ss, yaws = self._scalars
         last = len(ss) - 1
-        i = self.index(s_hint)
+        i = min(max(round(s_hint / SAMPLE_SPACING), 0), last)
         for _ in range(4):
-            yaw = float(yaws[i])
-            c, sn = math.cos(yaw), math.sin(yaw)
-            dx, dy = x - float(xs[i]), y - float(ys[i])
+            c, sn = cs[i], sns[i]
+            dx, dy = x - xs[i], y - ys[i]
             along = dx * c + dy * sn
             j = min(max(i + round(along / SAMPLE_SPACING), 0), last)
             if j == i:
                 lateral = -dx * sn + dy * c
                 if abs(lateral) > 10.0:  # far from the route: let the window search decide
                     return None
-                s = min(max(float(ss[i]) + along, 0.0), r.length)
-                return Projection(s=s, lateral=lateral, index=i, yaw=yaw)
+                s = min(max(ss[i] + along, 0.0), ss[last])
+                return Projection(s=s, lateral=lateral, index=i, yaw=yaws[i])
             i = j
         return None
 
