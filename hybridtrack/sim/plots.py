@@ -77,13 +77,59 @@ def plot_run(r: SimResult, reference: SimResult | None, path: str | Path) -> Pat
     return path
 
 
+def gps_reliability(r: SimResult) -> np.ndarray:
+    """Per tick: the received fix is RTK fixed with HDOP < 3 (paper Table 2)."""
+    return (r.gnss_quality == 4) & (r.gnss_hdop < 3.0)
+
+
+def _shade_gps(ax, r: SimResult) -> None:
+    """Cyan where GPS is reliable, magenta where it is not (paper Fig. 12), along the station."""
+    ok = gps_reliability(r)
+    edges = np.flatnonzero(np.diff(ok.astype(int))) + 1
+    for a, b in zip(np.concatenate([[0], edges]), np.concatenate([edges, [len(ok)]]), strict=True):
+        if b > a:
+            ax.axvspan(r.s[a], r.s[b - 1], color="cyan" if ok[a] else "magenta", alpha=0.12, lw=0)
+
+
+def plot_timeline(r: SimResult, path: str | Path) -> Path:
+    """Which tracker held control, with the three reliability signals, along the route."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig, axes = plt.subplots(4, 1, figsize=(12, 6.5), sharex=True, gridspec_kw={"height_ratios": [2, 1, 1, 1]})
+    names = r.active_names
+    active = np.where(r.active >= 0, r.active, np.nan)
+    axes[0].plot(r.s, active, drawstyle="steps-post", color="black")
+    axes[0].set_yticks(range(len(names)), names)
+    axes[0].set_ylabel("in control")
+    axes[0].set_title(f"{r.scenario.name}: {r.tracker}, {np.count_nonzero(np.diff(r.active[r.active >= 0]))} switches")
+    axes[1].fill_between(r.s, gps_reliability(r), step="post", color="tab:cyan")
+    axes[1].set_ylabel("GPS")
+    if r.lanes is not None and len(r.lanes.t):
+        s_lane = np.interp(r.lanes.t, r.t, r.s)
+        axes[2].fill_between(s_lane, r.lanes.reliability, step="post", color="tab:green")
+    axes[2].set_ylabel("lanes")
+    hd = r.scenario.hdmap
+    axes[3].fill_between(r.s, [hd.is_complex(s) for s in r.s], step="post", color="tab:orange")
+    axes[3].set_ylabel("map: complex")
+    axes[3].set_xlabel("station [m]")
+    for ax in axes[1:]:
+        ax.set_ylim(-0.1, 1.1)
+        ax.set_yticks([0, 1])
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
 def plot_scenario_comparison(runs: list[SimResult], reference, path: str | Path) -> Path:
-    """All trackers on one scenario: trajectories over the map, and steering against the reference."""
+    """All trackers on one scenario: trajectories over the map, and steering against the reference,
+    on a background that shows where GPS was reliable (cyan) or not (magenta)."""
     path = Path(path)
     r0 = runs[0]
     x0, y0 = float(r0.scenario.hdmap.route.x[0]), float(r0.scenario.hdmap.route.y[0])
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(15, 6))
     _draw_map(ax, r0, x0, y0)
+    _shade_gps(ax2, r0)
     for r in runs:
         c = COLORS.get(r.tracker)
         ax.plot(r.x - x0, r.y - y0, color=c, lw=1.3, label=f"{r.tracker}{'' if r.success else ' (failed)'}")

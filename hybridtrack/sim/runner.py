@@ -124,7 +124,7 @@ def run_bench(scenarios: list[str], trackers: list[str], seed: int = 0, percepti
         if pool:
             pool.shutdown()
     if keep:
-        from hybridtrack.sim.plots import plot_scenario_comparison
+        from hybridtrack.sim.plots import plot_scenario_comparison, plot_timeline
 
         out = Path(plots)
         out.mkdir(parents=True, exist_ok=True)
@@ -132,4 +132,7 @@ def run_bench(scenarios: list[str], trackers: list[str], seed: int = 0, percepti
             runs = [results[(s, t)] for t in trackers if (s, t) in results]
             if runs:
                 plot_scenario_comparison(runs, refs[s], out / f"{s}.png")
+            for t in ("hybrid-paper", "hybrid"):
+                if (s, t) in results:
+                    plot_timeline(results[(s, t)], out / f"{s}_{t}_timeline.png")
     return [records[(s, t)] for s in scenarios for t in trackers]
