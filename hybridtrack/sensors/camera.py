@@ -167,23 +167,35 @@ class OracleSegmenter:
             self._apply_faults(img)
         return LaneFrame(stamp=t, labels=img, lines_visible=len(visible))
 
-    def _strips(self, vx: np.ndarray, vy: np.ndarray, paint: np.ndarray) -> list[np.ndarray]:
+    def _strips(self, vx: np.ndarray, vy: np.ndarray, paint: np.ndarray, stride: int = 5) -> list[np.ndarray]:
+        """Image polygons of the painted runs of one line (vehicle-frame points, 0.1 m apart).
+
+        Run ends stay exact (dash edges at 0.1 m); inside a run every ``stride``-th point is
+        enough for a smooth outline. All points go through one projection."""
         cam = self.camera
-        tx, ty = np.gradient(vx), np.gradient(vy)
+        edges = np.flatnonzero(np.diff(np.concatenate([[0], paint.astype(np.int8), [0]])))
+        runs = [(a, b) for a, b in zip(edges[::2], edges[1::2], strict=True) if b - a >= 2]
+        if not runs:
+            return []
+        picks = [np.append(np.arange(a, b - 1, stride), b - 1) for a, b in runs]
+        idx = np.concatenate(picks)
+        n = len(vx)
+        nxt, prv = np.minimum(idx + 1, n - 1), np.maximum(idx - 1, 0)
+        tx, ty = vx[nxt] - vx[prv], vy[nxt] - vy[prv]
         norm = np.hypot(tx, ty)
         norm[norm == 0] = 1.0
-        nx, ny = -ty / norm, tx / norm
-        dist = np.maximum(vx - cam.x, 0.1)
-        half = 0.5 * np.maximum(self.paint_width, self.min_px * dist / cam.fx)
-        left = np.column_stack([vx + half * nx, vy + half * ny])
-        right = np.column_stack([vx - half * nx, vy - half * ny])
-        uv_l, uv_r = cam.ground_to_image(left), cam.ground_to_image(right)
-        edges = np.flatnonzero(np.diff(np.concatenate([[0], paint.astype(np.int8), [0]])))
-        polys = []
-        for a, b in zip(edges[::2], edges[1::2], strict=True):
-            if b - a < 2:
-                continue
-            poly = np.vstack([uv_l[a:b], uv_r[a:b][::-1]])
+        px, py = vx[idx], vy[idx]
+        half = 0.5 * np.maximum(self.paint_width, self.min_px * np.maximum(px - cam.x, 0.1) / cam.fx)
+        ox, oy = -ty / norm * half, tx / norm * half
+        ground = np.concatenate([np.column_stack([px + ox, py + oy]), np.column_stack([px - ox, py - oy])])
+        uv = cam.ground_to_image(ground)
+        m = len(idx)
+        left, right = uv[:m], uv[m:]
+        polys, start = [], 0
+        for pick in picks:
+            k = len(pick)
+            poly = np.vstack([left[start : start + k], right[start : start + k][::-1]])
+            start += k
             if np.isfinite(poly).all():
                 polys.append(np.round(poly).astype(np.int32))
         return polys
