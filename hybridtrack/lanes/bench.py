@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
+import cv2
 import numpy as np
 
 from hybridtrack.lanes.pipeline import LaneProcessor
@@ -44,6 +45,16 @@ def oracle_frames(n: int, seed: int = 0, faults: CameraFaults | None = None, sce
 
 
 def run_lane_bench(frames: int = 300, seed: int = 0, progress: Callable[[int, int], None] | None = None) -> dict:
+    """Per-stage times of the lane step on one core (OpenCV pinned to one thread meanwhile)."""
+    threads = cv2.getNumThreads()
+    cv2.setNumThreads(1)
+    try:
+        return _run(frames, seed, progress)
+    finally:
+        cv2.setNumThreads(threads)
+
+
+def _run(frames: int, seed: int, progress) -> dict:
     images = oracle_frames(frames, seed)
     proc = LaneProcessor(CameraModel.from_vehicle(IONIQ_ELECTRIC_2020))
     for img in images[:10]:  # warm-up: first calls allocate
@@ -60,5 +71,5 @@ def run_lane_bench(frames: int = 300, seed: int = 0, progress: Callable[[int, in
     stages = {st: {"median_ms": float(np.median(v)), "p99_ms": float(np.percentile(v, 99))}
               for st, v in times.items()}
     return {"frames": len(images), "median_ms": stages["step"]["median_ms"], "p99_ms": stages["step"]["p99_ms"],
-            "stages": stages, "frames_with_path": paths,
+            "stages": stages, "frames_with_path": paths, "opencv_threads": 1,
             "note": "step = IPM + erosion + extraction + 12 fits + selection + path (input validation separate)"}

@@ -1,7 +1,8 @@
 """Fast optimal lane processing (paper Algorithm 1, SPEC section 5).
 
     label image (CULane: 0 background, 1..4 = left-left, left, right, right-right line)
-      -> IPM to the 300 x 300 top view (homography from the camera model, nearest neighbour)
+      -> IPM to the 300 x 300 top view (homography from the camera model, nearest neighbour,
+         applied through a precomputed pixel map)
       -> erosion (3 x 3, 1 pass by default)
       -> per-lane pixel coordinates (``cv2.findNonZero``, no Python loop over pixels)
       -> linear, quadratic and cubic least squares for all four lanes in one vectorised step
@@ -150,6 +151,7 @@ class LaneProcessor:
         self._row_x = tv.x0 + (tv.v0 - np.arange(tv.size)) * tv.sx  # [m] x of every top-view row
         self._col_y = (tv.u0 - np.arange(tv.size)) * tv.sy  # [m] y of every top-view column
         self._rows = self._visible_rows(homography is None)
+        self._map = self._nearest_map()
         self._pad_cache: dict[tuple, tuple] = {}
         self._tie = 1.0 + self.config.simpler_margin
         # differences below 5 % of the pixel quantisation variance (sy^2 / 12) are noise
@@ -195,12 +197,28 @@ class LaneProcessor:
         v_near = self.topview.v0 - (x_near - self.topview.x0) / self.topview.sx
         return int(min(n, max(1, math.ceil(v_near) + 2)))
 
+    def _nearest_map(self) -> np.ndarray:
+        """For every visible top-view pixel, the image pixel it samples (the homography applied
+        once, here, instead of at every frame): an int16 map for ``cv2.remap``."""
+        n = self.topview.size
+        u, v = np.meshgrid(np.arange(n, dtype=float), np.arange(self._rows, dtype=float))
+        src = np.linalg.inv(self.homography) @ np.stack([u.ravel(), v.ravel(), np.ones(u.size)])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x, y = src[0] / src[2], src[1] / src[2]
+        outside = ~(np.isfinite(x) & np.isfinite(y))
+        x = np.where(outside, -1.0, np.clip(x, -1.0, 32000.0))
+        y = np.where(outside, -1.0, np.clip(y, -1.0, 32000.0))
+        return np.dstack([np.rint(x).astype(np.int16).reshape(self._rows, n),
+                          np.rint(y).astype(np.int16).reshape(self._rows, n)])
+
     def warp(self, labels: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-        """The 300 x 300 top view (nearest neighbour: labels stay labels)."""
+        """The 300 x 300 top view (nearest neighbour: labels stay labels), by ``cv2.remap`` with the
+        precomputed map of the homography (equivalent to ``cv2.warpPerspective`` with INTER_NEAREST
+        up to the rounding of exact half pixels, and faster)."""
         n = self.topview.size
         top = np.zeros((n, n), dtype=np.uint8) if out is None else out
-        cv2.warpPerspective(labels, self.homography, (n, self._rows), dst=top[: self._rows],
-                            flags=cv2.INTER_NEAREST, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+        cv2.remap(labels, self._map, None, cv2.INTER_NEAREST, dst=top[: self._rows],
+                  borderMode=cv2.BORDER_CONSTANT, borderValue=0)
         return top
 
     def erode(self, top: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
