@@ -84,13 +84,20 @@ def switches(r: SimResult) -> int:
     return int(np.count_nonzero(np.diff(a))) if len(a) > 1 else 0
 
 
-def max_switch_jump_deg(r: SimResult) -> float | None:
-    """The largest change of the steering command [deg] in a cycle where control changed hands."""
+def max_switch_jump_deg(r: SimResult, window: float = 0.5) -> float | None:
+    """The largest change of the steering command from one tick to the next [deg], at a switch of
+    the tracker in control or within ``window`` seconds after it (so a blend that spreads the
+    change counts by its largest step, not as no jump at all)."""
     a = r.active
-    idx = np.flatnonzero((a[1:] != a[:-1]) & (a[1:] >= 0) & (a[:-1] >= 0)) + 1
-    if not len(idx):
+    switch = np.flatnonzero((a[1:] != a[:-1]) & (a[1:] >= 0) & (a[:-1] >= 0)) + 1
+    if not len(switch):
         return None
-    return deg(float(np.max(np.abs(r.steer_cmd[idx] - r.steer_cmd[idx - 1]))))
+    step = np.abs(np.diff(r.steer_cmd, prepend=r.steer_cmd[0]))  # step[k] = |cmd[k] - cmd[k-1]|
+    n = max(1, round(window / r.dt)) if r.dt else 1
+    near = np.zeros(len(a), dtype=bool)
+    for k in switch:
+        near[k : k + n] = True
+    return deg(float(step[near].max()))
 
 
 def rmse_steer_deg(r: SimResult, ref_s: np.ndarray, ref_steer: np.ndarray) -> float:
