@@ -41,7 +41,7 @@ class HybridParams:
 
 
 PAPER = HybridParams()
-IMPROVED = HybridParams(dwell=1.0, blend_time=0.5, bumpless=True)
+IMPROVED = HybridParams(dwell=0.3, blend_time=0.1, bumpless=True)
 
 
 def select(gps_ok: bool, complex_road: bool, lanes_ok: bool) -> str:
