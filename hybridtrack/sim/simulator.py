@@ -190,11 +190,11 @@ def simulate(scenario: Scenario | str, tracker: str | Tracker, seed: int = 0, *,
         for trk in everyone:
             if tick % ctrl_every[id(trk)]:
                 continue
-            if obs is None:
+            if obs is None:  # one observation per tick, shared by every tracker that runs in it
                 obs = Observation(t=t, speed=wheel, gnss=latest_fix, imu=latest_imu, lanes=latest_lanes,
-                                  truth=state if "truth" in trk.needs or trk is not driver else None,
-                                  last_steer=steer_cmd)
-            o = obs if "truth" in trk.needs else replace(obs, truth=None)
+                                  truth=state, last_steer=steer_cmd)
+                blind = replace(obs, truth=None)  # what a tracker without privileged access sees
+            o = obs if "truth" in trk.needs else blind
             t0 = time.perf_counter_ns()
             cmd = _safe_command(trk, o)
             elapsed = (time.perf_counter_ns() - t0) / 1e3
