@@ -50,6 +50,7 @@ class GnssConfig:
     rtk_recovery_min: float = 10.0  # [s] paper Table 1
     rtk_recovery_max: float = 60.0  # [s]
     satellites_nominal: int = 14
+    corrupt: float = 0.0  # probability that a sentence arrives damaged (a character changed: checksum fails)
 
     @property
     def rtk_sigma(self) -> float:
@@ -117,7 +118,14 @@ class SimulatedGnss:
         gga = format_gga(tod, lat, lon, self.quality, self.hdop, sats)
         course = yaw_to_course_deg(yaw)
         rmc = format_rmc(tod, when.date(), lat, lon, max(speed, 0.0), course, lat is not None)
-        return [gga, rmc]
+        return [self._damage(line) for line in (gga, rmc)]
+
+    def _damage(self, line: str) -> str:
+        """With probability ``corrupt``, one character of the sentence body is changed (line noise)."""
+        if self.config.corrupt <= 0.0 or self.rng.random() >= self.config.corrupt:
+            return line
+        k = int(self.rng.integers(1, line.index("*")))
+        return line[:k] + ("#" if line[k] != "#" else "%") + line[k + 1 :]
 
 
 def sim_time_of(fix: GnssFix) -> float:

@@ -173,7 +173,10 @@ def simulate(scenario: Scenario | str, tracker: str | Tracker, seed: int = 0, *,
                 latest_imu = payload
             elif kind == "gnss":
                 for line in payload:
+                    rejected = reader.rejected
                     fix = reader.feed(line)
+                    if reader.rejected > rejected:
+                        latest_fix = None  # a damaged sentence: no trusted fix until a good one arrives
                     if fix is not None:  # the vehicle's GNSS driver: stamp and UTM, once per fix
                         utm = fix_to_utm(fix, sc.utm_zone) if fix.has_position else None
                         latest_fix = replace(fix, stamp=sim_time_of(fix), utm=utm)

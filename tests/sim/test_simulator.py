@@ -108,3 +108,16 @@ def test_kinematic_model_option_runs():
 def test_scenario_objects_and_names_are_both_accepted():
     sc = load_scenario("straight")
     assert simulate(sc, "reference").scenario is sc
+
+
+def test_damaged_nmea_is_counted_skipped_and_makes_gps_unreliable_until_a_good_fix():
+    from hybridtrack.sensors.gnss import GnssConfig
+    from hybridtrack.sim import SimConfig
+
+    cfg = SimConfig(gnss=GnssConfig(corrupt=0.15))
+    r = simulate("straight", "reference", seed=2, config=cfg)
+    assert r.success and r.nmea_rejected > 10
+    # after a damaged sentence no fix is held (quality -1) until the next good GGA
+    assert (r.gnss_quality[r.t > 1.0] == -1).any() and (r.gnss_quality[r.t > 1.0] == 4).any()
+    h = simulate("straight", "hybrid", seed=2, config=cfg)
+    assert h.success, h.failure_reason
