@@ -7,6 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hybridtrack.units import wrap_angle
+
 SAMPLE_SPACING = 0.1  # [m] spacing of the sampled reference line
 
 
@@ -53,10 +55,6 @@ class Polyline:
 
     @property
     def xy(self) -> np.ndarray:
-        return np.column_stack([self.x, self.y])
-
-    @property
-    def xy_view(self) -> np.ndarray:
         """(N, 2) positions, computed once and shared (read-only)."""
         cached = self.__dict__.get("_xy")
         if cached is None:
@@ -104,6 +102,4 @@ def integrate(segments: list[Segment], x0: float, y0: float, yaw0: float,
     chord = step * np.sinc(dtheta / (2.0 * math.pi))
     x = np.concatenate([[x0], x0 + np.cumsum(chord * np.cos(mid))])
     y = np.concatenate([[y0], y0 + np.cumsum(chord * np.sin(mid))])
-    yaw = np.mod(theta + np.pi, 2 * np.pi) - np.pi
-    yaw = np.where(yaw <= -np.pi, yaw + 2 * np.pi, yaw)
-    return Polyline(s=s, x=x, y=y, yaw=yaw, kappa=kappa)
+    return Polyline(s=s, x=x, y=y, yaw=wrap_angle(theta), kappa=kappa)

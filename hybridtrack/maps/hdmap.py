@@ -210,7 +210,7 @@ class HDMap:
         i0 = self.index(s)
         phases = self._waypoints.get(step)
         if phases is None:  # the route decimated to the spacing, one contiguous array per phase
-            xy = self.route.xy_view
+            xy = self.route.xy
             phases = self._waypoints[step] = [np.ascontiguousarray(xy[k::step]) for k in range(step)]
         start = i0 // step
         pts = phases[i0 % step][start : start + n]
@@ -228,10 +228,6 @@ class HDMap:
 
     def is_complex(self, s: float) -> bool:
         return bool(self._complex[self.index(s)])
-
-    def corridor(self, s: float) -> tuple[float, float]:
-        i = self.index(s)
-        return float(self.corridor_left[i]), float(self.corridor_right[i])
 
     def corridor_lines(self) -> tuple[np.ndarray, np.ndarray]:
         """The corridor's left and right limits as (N, 2) UTM polylines."""

@@ -122,7 +122,8 @@ def _finite(v):
 def summarize(r: SimResult, reference: SimResult | None = None, shadow: ShadowTrace | None = None) -> dict:
     """The JSON object of one run (SPEC section 10): every key, null where it does not apply.
 
-    ``reference``: the reference driver's run on the same scenario and seed (for RMSE(steer));
+    ``reference``: the reference driver's run on the same scenario and seed, or anything with its
+    ``s`` and ``steer_cmd`` (for RMSE(steer));
     ``shadow``: this tracker's trace from that run in shadow mode.
     """
     out: dict = {"scenario": r.scenario.name, "tracker": r.tracker, "seed": r.seed, "success": bool(r.success)}

@@ -137,7 +137,7 @@ def plot_scenario_comparison(runs: list[SimResult], reference, path: str | Path)
             ax.plot(r.x[-1] - x0, r.y[-1] - y0, "x", color=c, ms=10, mew=2)
         ax2.plot(r.s, deg(r.steer_cmd), color=c, lw=1.0, label=r.tracker)
     if all(r.tracker != "reference" for r in runs):
-        ax2.plot(reference.s, deg(reference.steer), color="black", lw=1.6, ls=":", label="reference")
+        ax2.plot(reference.s, deg(reference.steer_cmd), color="black", lw=1.6, ls=":", label="reference")
     ax.set_aspect("equal")
     ax.set_xlabel("east [m]")
     ax.set_ylabel("north [m]")

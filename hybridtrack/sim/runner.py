@@ -28,10 +28,11 @@ REFERENCE = "reference"
 
 @dataclass(frozen=True)
 class ReferenceSteer:
-    """The reference driver's commands by station: what RMSE(steer) compares against."""
+    """The reference driver's commands by station: what RMSE(steer) compares against (it has the
+    two fields of a SimResult that ``summarize`` reads from a reference)."""
 
     s: np.ndarray
-    steer: np.ndarray
+    steer_cmd: np.ndarray
 
 
 def _check_names(scenarios: list[str], trackers: list[str]) -> None:
@@ -74,15 +75,7 @@ def _tracker_task(args) -> tuple[str, str, dict, SimResult | None]:
     scenario, tracker, seed, perception, ref_steer, shadow, keep = args
     sc = load_scenario(scenario)
     res = simulate(sc, tracker, seed, perception=perception)
-    ref_like = _RefView(ref_steer)
-    return scenario, tracker, summarize(res, ref_like, shadow), (res if keep else None)
-
-
-class _RefView:
-    """Quacks like a SimResult for summarize(): only s and steer_cmd are read from a reference."""
-
-    def __init__(self, ref: ReferenceSteer):
-        self.s, self.steer_cmd = ref.s, ref.steer
+    return scenario, tracker, summarize(res, ref_steer, shadow), (res if keep else None)
 
 
 def run_bench(scenarios: list[str], trackers: list[str], seed: int = 0, perception: str = "oracle",

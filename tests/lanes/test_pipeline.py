@@ -84,7 +84,7 @@ def test_vision_path_from_both_one_or_no_lane():
     assert proc.path(lanes) == (None, "none", None)
 
 
-def _oracle_errors(name, mask=None, step=6.0):
+def _oracle_errors(name, mask=None, step=3.0):
     """Vision-path lateral errors [m] against the true lane centre, 0-20 m ahead, over a route."""
     hd = load_scenario(name).hdmap
     seg = OracleSegmenter(CAM, hd)
