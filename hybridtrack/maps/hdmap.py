@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -87,8 +88,7 @@ class Boundary:
         return (m == 1) | ((m == 2) & (phase < DASH_LINE)) | ((m == 3) & faint)
 
 
-@dataclass(frozen=True)
-class Projection:
+class Projection(NamedTuple):  # a tuple: made every cycle, several times faster than a frozen dataclass
     s: float  # [m] station of the nearest route point
     lateral: float  # [m] signed offset of the point from the route (+ = left)
     index: int  # route sample index
@@ -206,12 +206,13 @@ class HDMap:
         The points are the map's own waypoints (route samples), starting at the one nearest to s,
         so consecutive points are exactly ``spacing`` apart along the route.
         """
-        step = max(1, round(spacing / SAMPLE_SPACING))
-        i0 = self.index(s)
-        phases = self._waypoints.get(step)
-        if phases is None:  # the route decimated to the spacing, one contiguous array per phase
+        cached = self._waypoints.get(spacing)
+        if cached is None:  # the route decimated to the spacing, one contiguous array per phase
+            step = max(1, round(spacing / SAMPLE_SPACING))
             xy = self.route.xy
-            phases = self._waypoints[step] = [np.ascontiguousarray(xy[k::step]) for k in range(step)]
+            cached = self._waypoints[spacing] = (step, [np.ascontiguousarray(xy[k::step]) for k in range(step)])
+        step, phases = cached
+        i0 = self.index(s)
         start = i0 // step
         pts = phases[i0 % step][start : start + n]
         if len(pts) < n:

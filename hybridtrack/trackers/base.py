@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Protocol
+from typing import TYPE_CHECKING, NamedTuple, Protocol
 
 from hybridtrack.errors import UnknownNameError
 
@@ -35,8 +35,7 @@ class Observation:
     last_steer: float = 0.0  # [rad] the command sent in the previous cycle
 
 
-@dataclass(frozen=True)
-class SteeringCommand:
+class SteeringCommand(NamedTuple):  # a tuple: made every cycle, several times faster than a frozen dataclass
     steer: float | None  # [rad] road-wheel angle, None = no command this cycle
     source: str = ""  # the tracker that produced it (the observer names the one it chose)
     reason: str = ""  # why there is no command, or why this tracker was chosen

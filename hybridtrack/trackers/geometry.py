@@ -10,7 +10,7 @@ import math
 import numpy as np
 
 from hybridtrack.errors import PathError
-from hybridtrack.units import mps_to_kmh
+from hybridtrack.units import KMH_PER_MPS
 
 LD_MIN, LD_MAX = 2.0, 29.0  # [m] clamp of the look-ahead distance (SPEC section 6)
 
@@ -23,7 +23,7 @@ def lookahead_distance(v: float) -> float:
     >>> round(lookahead_distance(20 / 3.6), 6)
     19.0
     """
-    z = (mps_to_kmh(v) - 20.0) / 15.0
+    z = (v * KMH_PER_MPS - 20.0) / 15.0
     ld = 19.0 + 10.0 * (1.0 / (1.0 + math.exp(-z)) - 0.5)
     return min(max(ld, LD_MIN), LD_MAX)
 
@@ -57,36 +57,41 @@ def target_point(path, ld: float, shift_x: float = 0.0, pose: tuple[float, float
     whose points are 1 m apart from the rear axle on, about ld - 3), where the scan begins.
     Returns the target in the vehicle frame.
     """
-    pts = path.tolist() if isinstance(path, np.ndarray) else path
     if pose is None:
         c, s, ox, oy = 1.0, 0.0, shift_x, 0.0
     else:
         c, s, ox, oy = math.cos(pose[2]), math.sin(pose[2]), pose[0], pose[1]
-    px = py = pd = 0.0
+    # distances from the rear axle do not depend on the frame: the bracket is found on the raw
+    # offsets and only the interpolated target is rotated
+    pts = None
+    pdx = pdy = pd = 0.0
     if start > 0:
-        start = min(start, len(pts) - 1)
-        dx, dy = pts[start][0] - ox, pts[start][1] - oy
-        px, py = c * dx + s * dy, c * dy - s * dx
-        pd = math.hypot(px, py)
-        if pd >= ld:  # the hint was wrong: scan from the beginning
-            start, px, py, pd = 0, 0.0, 0.0, 0.0
-        else:
-            start += 1
-    for k, (qx0, qy0) in enumerate(pts[start:], start):
+        start = min(start, len(path) - 1)
+        pts = path[start:].tolist() if isinstance(path, np.ndarray) else path[start:]
+        pdx, pdy = pts[0][0] - ox, pts[0][1] - oy
+        pd = math.hypot(pdx, pdy)
+        if pd < ld:
+            pts = pts[1:]
+        else:  # the hint was wrong: scan from the beginning
+            pts, start, pdx, pdy, pd = None, 0, 0.0, 0.0, 0.0
+    if pts is None:
+        pts = path.tolist() if isinstance(path, np.ndarray) else list(path)
+    first = start == 0
+    for qx0, qy0 in pts:
         dx, dy = qx0 - ox, qy0 - oy
-        qx, qy = c * dx + s * dy, c * dy - s * dx
-        qd = math.hypot(qx, qy)
+        qd = math.hypot(dx, dy)
         if qd >= ld:
-            if k == 0:  # the path starts beyond the circle: interpolate on its first segment
-                dx, dy = pts[1][0] - ox, pts[1][1] - oy
-                nx, ny = c * dx + s * dy, c * dy - s * dx
+            if first:  # the path starts beyond the circle: interpolate on its first segment
+                nx, ny = pts[1][0] - ox, pts[1][1] - oy
                 nd = math.hypot(nx, ny)
                 a = 0.0 if nd == qd else min(max((ld - qd) / (nd - qd), 0.0), 1.0)
-                return qx + a * (nx - qx), qy + a * (ny - qy)
-            a = (ld - pd) / (qd - pd)
-            return px + a * (qx - px), py + a * (qy - py)
-        px, py, pd = qx, qy, qd
-    return px, py  # the path ends inside the circle: aim at its end
+                wx, wy = dx + a * (nx - dx), dy + a * (ny - dy)
+            else:
+                a = (ld - pd) / (qd - pd)
+                wx, wy = pdx + a * (dx - pdx), pdy + a * (dy - pdy)
+            return c * wx + s * wy, c * wy - s * wx
+        pdx, pdy, pd, first = dx, dy, qd, False
+    return c * pdx + s * pdy, c * pdy - s * pdx  # the path ends inside the circle: aim at its end
 
 
 def pure_pursuit_angle(tx: float, ty: float, wheelbase: float) -> float:

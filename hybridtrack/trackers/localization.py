@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 from hybridtrack.errors import ObservationError
 from hybridtrack.sensors.gnss import antenna_to_rear_axle, fix_to_utm
@@ -21,8 +22,7 @@ class LocalizationParams:
     max_imu_age: float = 0.1  # [s]
 
 
-@dataclass(frozen=True)
-class Pose:
+class Pose(NamedTuple):  # a tuple: made every cycle, several times faster than a frozen dataclass
     x: float  # [m] rear axle, UTM
     y: float
     yaw: float  # [rad]

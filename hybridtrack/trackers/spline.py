@@ -6,10 +6,15 @@ M[i-1] + 4 M[i] + M[i+1] = 6 (P[i+1] - 2 P[i] + P[i-1]) / h^2 with M = 0 at both
 sample is a fixed combination of P and M. So the whole resampling (and its derivative, for the
 yaw) is one precomputed matrix per point count, applied with one product. Uneven points go
 through ``scipy.interpolate.CubicSpline`` on the chord length, with the same natural ends.
+
+``nearest_sample`` is Stanley's nearest-point search: the map point nearest to the query, then
+every 0.1 m sample of the two segments beside it, in one compiled loop (numba) that makes only
+the second derivatives it needs: the search runs every cycle and a numpy call costs microseconds.
 """
 
 from __future__ import annotations
 
+import math
 from functools import lru_cache
 
 import numpy as np
@@ -17,16 +22,21 @@ from scipy.interpolate import CubicSpline
 
 
 @lru_cache(maxsize=8)
-def _operators(n: int, per_segment: int) -> tuple[np.ndarray, np.ndarray]:
-    """(B, D): samples = B @ P and d(samples)/d(index) = D @ P for n evenly spaced points."""
-    # M = A^-1 (6 * second differences of P), natural ends
+def _second_derivatives(n: int) -> np.ndarray:
+    """The (n, n) matrix that maps n evenly spaced points to the natural spline's M (index units)."""
     a = np.zeros((n, n))
     rhs = np.zeros((n, n))
     a[0, 0] = a[-1, -1] = 1.0
     for i in range(1, n - 1):
         a[i, i - 1 : i + 2] = (1.0, 4.0, 1.0)
         rhs[i, i - 1 : i + 2] = (6.0, -12.0, 6.0)
-    m_of_p = np.linalg.solve(a, rhs)  # (n, n)
+    return np.linalg.solve(a, rhs)
+
+
+@lru_cache(maxsize=8)
+def _operators(n: int, per_segment: int) -> tuple[np.ndarray, np.ndarray]:
+    """(B, D): samples = B @ P and d(samples)/d(index) = D @ P for n evenly spaced points."""
+    m_of_p = _second_derivatives(n)
     taus = np.arange(per_segment) / per_segment
     rows_b, rows_d = [], []
     for i in range(n - 1):
@@ -67,3 +77,57 @@ def resample(points: np.ndarray, step: float = 0.1) -> tuple[np.ndarray, np.ndar
     samples = spline(grid)
     deriv = spline(grid, 1)
     return samples, np.arctan2(deriv[:, 1], deriv[:, 0])
+
+
+def nearest_sample(points: np.ndarray, x: float, y: float, step: float = 0.1,
+                   near: int | None = None) -> tuple[float, float, float]:
+    """(x, y, yaw) of the sample nearest to (x, y) of the ``step`` resampling of evenly spaced
+    ``points`` (N, 2): the same sample as ``resample`` and a search over all its samples give.
+
+    ``near``: the index of a point known to be close (only its neighbours are compared).
+    """
+    n = len(points)
+    lo, hi = (0, n) if near is None else (max(near - 4, 0), min(near + 5, n))
+    per = max(1, round(math.hypot(*(points[1] - points[0]).tolist()) / step))
+    return _nearest_kernel()(points, _second_derivatives(n), float(x), float(y), per, lo, hi)
+
+
+@lru_cache(maxsize=1)
+def _nearest_kernel():
+    """The search compiled on first use (numba is imported only by runs that need it)."""
+    from numba import njit
+
+    return njit(cache=True)(_nearest_loop)
+
+
+def _nearest_loop(points, m_of_p, x, y, per, lo, hi):
+    n = points.shape[0]
+    j, best = lo, np.inf
+    for i in range(lo, hi):  # the nearest map point
+        d = (points[i, 0] - x) ** 2 + (points[i, 1] - y) ** 2
+        if d < best:
+            j, best = i, d
+    first = max(j - 1, 0)
+    last = min(j + 1, n - 1)  # the samples of the segments first..last
+    m = np.zeros((last - first + 1, 2))
+    for r in range(first, last + 1):
+        for c in range(n):
+            m[r - first, 0] += m_of_p[r, c] * points[c, 0]
+            m[r - first, 1] += m_of_p[r, c] * points[c, 1]
+    best = np.inf
+    bx = by = bdx = bdy = 0.0
+    for seg in range(first, last):
+        k = seg - first
+        for q in range(per + 1 if seg == last - 1 else per):
+            t = q / per
+            u = 1.0 - t
+            c0, c1 = (u * u * u - u) / 6.0, (t * t * t - t) / 6.0
+            sx = u * points[seg, 0] + t * points[seg + 1, 0] + c0 * m[k, 0] + c1 * m[k + 1, 0]
+            sy = u * points[seg, 1] + t * points[seg + 1, 1] + c0 * m[k, 1] + c1 * m[k + 1, 1]
+            d = (sx - x) ** 2 + (sy - y) ** 2
+            if d < best:
+                d0, d1 = -(3.0 * u * u - 1.0) / 6.0, (3.0 * t * t - 1.0) / 6.0
+                best, bx, by = d, sx, sy
+                bdx = points[seg + 1, 0] - points[seg, 0] + d0 * m[k, 0] + d1 * m[k + 1, 0]
+                bdy = points[seg + 1, 1] - points[seg, 1] + d0 * m[k, 1] + d1 * m[k + 1, 1]
+    return bx, by, math.atan2(bdy, bdx)

@@ -21,7 +21,7 @@ from hybridtrack.maps.scenario import Scenario
 from hybridtrack.trackers.base import Observation, SteeringCommand, register
 from hybridtrack.trackers.geometry import check_path
 from hybridtrack.trackers.localization import GpsPathClient, LocalizationParams
-from hybridtrack.trackers.spline import _operators, resample
+from hybridtrack.trackers.spline import nearest_sample, resample
 from hybridtrack.units import wrap_angle
 from hybridtrack.vehicle.params import VehicleParams
 
@@ -45,32 +45,19 @@ def stanley_angle(psi_e: float, e: float, v: float, p: StanleyParams) -> float:
 
 def nearest_on_spline(points: np.ndarray, x: float, y: float, step: float = 0.1, even: bool | None = None,
                       near: int | None = None):
-    """(sample (2,), yaw) of the 0.1 m cubic-spline resampling of ``points`` nearest to (x, y).
+    """(x, y, yaw) of the sample of the 0.1 m cubic-spline resampling of ``points`` nearest to (x, y).
 
     ``even``: the points are evenly spaced (the HD map's are); None checks. ``near``: the index
     of a point known to be close (the search then looks at its neighbours only).
     """
-    n = len(points)
     if even is None:
         spacing = np.hypot(*np.diff(points, axis=0).T)
         even = bool(np.ptp(spacing) <= 0.02 * spacing.mean())
     if not even:  # uneven points: the general spline over all samples
         samples, yaw = resample(points, step)
         i = int(np.argmin((samples[:, 0] - x) ** 2 + (samples[:, 1] - y) ** 2))
-        return samples[i], float(yaw[i])
-    lo_c, hi_c = (0, n) if near is None else (max(near - 4, 0), min(near + 5, n))
-    pts = points[lo_c:hi_c].tolist()
-    (ax, ay), (bx, by) = points[0], points[1]
-    per = max(1, round(math.hypot(bx - ax, by - ay) / step))
-    d2 = [(px - x) ** 2 + (py - y) ** 2 for px, py in pts]
-    j = lo_c + d2.index(min(d2))
-    lo, hi = max(j - 1, 0) * per, min(j + 1, n - 1) * per + 1  # the samples of the two segments beside j
-    b, d = _operators(n, per)
-    samples = b[lo:hi] @ points
-    dx, dy = samples[:, 0] - x, samples[:, 1] - y
-    i = int(np.argmin(dx * dx + dy * dy))
-    deriv = d[lo + i] @ points
-    return samples[i], math.atan2(deriv[1], deriv[0])
+        return float(samples[i, 0]), float(samples[i, 1]), float(yaw[i])
+    return nearest_sample(points, x, y, step, near)
 
 
 class StanleyGps:
@@ -106,7 +93,7 @@ class StanleyGps:
         fy = y + self.vehicle.wheelbase * math.sin(yaw)
         # the map path starts at the rear axle's waypoint: the front axle is about L further on
         near = round(self.vehicle.wheelbase) if even else None
-        (px, py), path_yaw = nearest_on_spline(path, fx, fy, self.p.step, even, near)
+        px, py, path_yaw = nearest_on_spline(path, fx, fy, self.p.step, even, near)
         # e > 0: the front axle is right of the path
         e = -(fx - px) * -math.sin(path_yaw) - (fy - py) * math.cos(path_yaw)
         psi_e = wrap_angle(path_yaw - yaw)

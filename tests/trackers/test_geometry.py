@@ -105,3 +105,19 @@ def test_even_and_uneven_splines_agree_with_scipy_and_give_the_yaw():
     uneven = pts[[0, 1, 3, 4, 7, 9, 12, 15, 20, 29]]
     s2, y2 = resample(uneven, 0.1)
     assert np.hypot(*np.diff(s2, axis=0).T).max() < 0.11
+
+
+@pytest.mark.parametrize("radius", [14.0, -50.0, 300.0, 1e6])
+def test_nearest_sample_is_the_brute_force_nearest_of_the_resampling(radius):
+    from hybridtrack.trackers.spline import nearest_sample
+
+    rng = np.random.default_rng(1)
+    s = np.arange(30.0)
+    pts = np.column_stack([radius * np.sin(s / radius), radius * (1 - np.cos(s / radius))]) + [350e3, 4e6]
+    samples, yaw = resample(pts, 0.1)
+    for _ in range(200):
+        q = pts[rng.integers(0, 30)] + rng.normal(0.0, 1.5, 2)
+        i = int(np.argmin(((samples - q) ** 2).sum(axis=1)))
+        x, y, a = nearest_sample(pts, q[0], q[1], 0.1)
+        assert (x, y) == pytest.approx(tuple(samples[i]), abs=1e-6)  # UTM-sized coordinates
+        assert a == pytest.approx(float(yaw[i]), abs=1e-7)
