@@ -38,10 +38,11 @@ class HybridParams:
     dwell: float = 0.0  # [s] minimum time with one tracker before another may take over
     blend_time: float = 0.0  # [s] cross-fade from the outgoing to the incoming command
     bumpless: bool = False  # start the incoming tracker's filter at the current steering
+    lane_debounce: float = 0.0  # [s] a vision path must stay unreliable this long to count as unreliable
 
 
 PAPER = HybridParams()
-IMPROVED = HybridParams(dwell=0.3, blend_time=0.1, bumpless=True)
+IMPROVED = HybridParams(dwell=0.3, blend_time=0.1, bumpless=True, lane_debounce=0.1)
 
 
 def select(gps_ok: bool, complex_road: bool, lanes_ok: bool) -> str:
@@ -78,6 +79,7 @@ class Hybrid:
         self._last: dict[str, SteeringCommand] = {}
         self._next_run = dict.fromkeys(self.trackers, -1e9)
         self._steer = steer
+        self._lane_bad_since: float | None = None
         self.switches: list[dict] = []
 
     @property
@@ -102,7 +104,7 @@ class Hybrid:
     def command(self, obs: Observation) -> SteeringCommand:
         self._run_all(obs)
         gps_ok = gps_reliable(obs.gnss, obs.t)
-        lanes_ok = lane_reliable(obs.lanes)
+        lanes_ok = self._lanes_ok(obs)
         wanted = select(gps_ok, self._road_is_complex(), lanes_ok)
         why = f"gps={int(gps_ok)} map={int(self._road_is_complex())} lane={int(lanes_ok)}"
         if wanted != self.active and self.active is not None and obs.t - self._since < self.p.dwell:
@@ -129,6 +131,17 @@ class Hybrid:
                 self._blend_from = None
         self._steer = steer
         return SteeringCommand(steer, source=wanted, reason=why)
+
+    def _lanes_ok(self, obs: Observation) -> bool:
+        """Equation 7, with a short debounce while a vision path still exists: one outlier frame
+        (a spurious line fit) does not hand control away; a missing path does at once."""
+        ok = lane_reliable(obs.lanes)
+        if ok or self.p.lane_debounce <= 0.0 or obs.lanes is None or obs.lanes.path is None:
+            self._lane_bad_since = None
+            return ok
+        if self._lane_bad_since is None:
+            self._lane_bad_since = obs.t
+        return obs.t - self._lane_bad_since < self.p.lane_debounce
 
     def _fresh(self, name: str, obs: Observation) -> SteeringCommand:
         try:

@@ -36,6 +36,7 @@ class PurePursuitParams:
     i_clamp: float = 0.07  # [rad s] anti-windup clamp of the integral
     max_rate: float = 0.35  # [rad/s] Algorithm 2: threshold T = max_rate / rate_hz per cycle
     max_lane_age: float = 0.25  # [s] vision paths older than this are stale
+    understeer: bool = True  # add the car's understeer for the arc's lateral acceleration (beyond the paper)
 
     @property
     def threshold(self) -> float:
@@ -90,6 +91,8 @@ class PurePursuit:
             raise PathError("the target point is behind the rear axle")
         self.last_target = (tx, ty)
         raw = pure_pursuit_angle(tx, ty, self.vehicle.wheelbase)
+        if self.p.understeer:  # the arc's curvature 2 sin(alpha) / ld = 2 ty / ld^2, at v^2 * kappa
+            raw += self.vehicle.understeer_gradient * v * v * 2.0 * ty / (tx * tx + ty * ty)
         filtered = self._pid(raw)
         limited = rate_compensate(filtered, self._steer, self.p.threshold)
         lim = self.vehicle.max_steer

@@ -57,3 +57,28 @@ def test_hybrid_trackers_hand_over_on_the_roundabout_and_in_the_tunnel(name):
     assert tn.success, tn.failure_reason
     inside = (tn.s > tn.scenario.gnss_zones[0].start + 5) & (tn.s < tn.scenario.gnss_zones[0].end)
     assert {tn.active_names[i] for i in set(tn.active[inside]) if i >= 0} == {"pp-vision"}
+
+
+def test_hybrid_debounces_one_unreliable_frame_but_not_a_missing_path():
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from hybridtrack.maps.scenario import load_scenario
+    from hybridtrack.observer.hybrid import IMPROVED, PAPER, Hybrid
+    from hybridtrack.vehicle import IONIQ_ELECTRIC_2020 as CAR
+
+    def obs(t, path=True, reliable=1):
+        return SimpleNamespace(t=t, lanes=SimpleNamespace(path=np.zeros((31, 2)) if path else None,
+                                                          lane_reliability=reliable))
+
+    sc = load_scenario("straight")
+    h = Hybrid("hybrid", CAR, sc, IMPROVED)
+    assert h._lanes_ok(obs(0.0))
+    assert h._lanes_ok(obs(0.05, reliable=0))  # an outlier frame: still reliable
+    assert h._lanes_ok(obs(0.10))
+    assert h._lanes_ok(obs(0.15, reliable=0))
+    assert not h._lanes_ok(obs(0.25, reliable=0))  # unreliable for 0.1 s: now it counts
+    assert not h._lanes_ok(obs(0.30, path=False))  # no path: at once
+    paper = Hybrid("hybrid-paper", CAR, sc, PAPER)
+    assert not paper._lanes_ok(obs(0.0, reliable=0))  # Table 3 exactly: no debounce
