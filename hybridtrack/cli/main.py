@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 from typing import Annotated
 
+import numpy as np
 import typer
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
@@ -19,6 +20,8 @@ console = Console()
 if not console.is_terminal:  # piped or captured: do not fold the tables to 80 columns
     console = Console(width=200)
 err_console = Console(stderr=True)
+if not err_console.is_terminal:  # errors in logs stay on one line
+    err_console = Console(stderr=True, width=200)
 
 
 def _write_json(path: Path | None, obj) -> None:
@@ -104,7 +107,8 @@ def bench(
         console.print(f"plots written to {plots}/")
 
 
-lanes_app = typer.Typer(no_args_is_help=True, help="The lane pipeline: process a label image, benchmark it.")
+lanes_app = typer.Typer(no_args_is_help=True,
+                        help="Lanes: the pipeline (process, bench, frame) and ENet-SAD (render, train, eval).")
 app.add_typer(lanes_app, name="lanes")
 
 
@@ -113,8 +117,11 @@ def lanes_process(
     image: Annotated[Path, typer.Argument(help="CULane-style label PNG (0 background, 1..4 lanes), 1640 x 590")],
     json_path: Annotated[Path | None, typer.Option("--json", help="write path, lane_reliability, lanes here")] = None,
     plot: Annotated[Path | None, typer.Option(help="write the top-view / camera picture (paper Fig. 9) here")] = None,
+    enet: Annotated[bool, typer.Option(help="IMAGE is a camera image: segment it with ENet-SAD first")] = False,
+    model: Annotated[Path | None, typer.Option(help="ONNX model for --enet (default: the shipped one)")] = None,
 ) -> None:
-    """Run the lane pipeline on one label image: vision path, lane reliability, per-lane fits."""
+    """Run the lane pipeline on one label image (or camera image, --enet): vision path, lane
+    reliability, per-lane fits."""
     from rich.table import Table
 
     from hybridtrack.lanes.io import read_label_png
@@ -122,7 +129,17 @@ def lanes_process(
     from hybridtrack.sensors.camera import CameraModel
     from hybridtrack.vehicle.params import IONIQ_ELECTRIC_2020
 
-    labels = read_label_png(image)
+    if enet:
+        import cv2
+
+        from hybridtrack.perception.culane import read_image
+        from hybridtrack.perception.segmenter import EnetSegmenter
+        from hybridtrack.sensors.camera import IMAGE_HEIGHT, IMAGE_WIDTH
+
+        small, _ = EnetSegmenter(model).segment(read_image(image))
+        labels = cv2.resize(small, (IMAGE_WIDTH, IMAGE_HEIGHT), interpolation=cv2.INTER_NEAREST)
+    else:
+        labels = read_label_png(image)
     proc = LaneProcessor(CameraModel.from_vehicle(IONIQ_ELECTRIC_2020))
     res = proc.process(labels)
     table = Table(title=f"{image}: path from {res.source}, lane reliability {res.lane_reliability}")
@@ -195,6 +212,91 @@ def lanes_frame(
     frame = seg.render(0.0, x, y, float(r.yaw[i]), station, lateral)
     write_label_png(out, frame.labels)
     console.print(f"{out}: {frame.lines_visible} lane lines in view")
+
+
+@lanes_app.command("render")
+def lanes_render(
+    out: Annotated[Path, typer.Argument(help="CULane-format root to write")],
+    frames: Annotated[int, typer.Option(help="frames to render")] = 200,
+    seed: Annotated[int, typer.Option(help="seed of the roads, poses and looks")] = 1000,
+    scenes: Annotated[str, typer.Option(help="random (training roads) | builtin (the nine scenarios)")] = "builtin",
+    split: Annotated[str, typer.Option(help="list file name: list/SPLIT_gt.txt")] = "test",
+    scale: Annotated[int, typer.Option(help="1 = CULane's 1640 x 590, 5 = the network's 328 x 118")] = 1,
+) -> None:
+    """Render synthetic RGB frames with their lanes and labels, in the CULane format."""
+    from hybridtrack.perception.culane import CulaneWriter
+    from hybridtrack.perception.dataset import render_frames, scaled_camera
+    from hybridtrack.sensors.camera import IMAGE_HEIGHT, IMAGE_WIDTH
+
+    if frames < 1 or scale < 1:
+        raise HybridtrackError("--frames and --scale must be at least 1")
+    cam = scaled_camera(IMAGE_WIDTH // scale, IMAGE_HEIGHT // scale)
+    writer = CulaneWriter(out, split)
+    with Progress(TextColumn("[bold]lanes render"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                  console=err_console, transient=True) as bar:
+        task = bar.add_task("", total=frames)
+        for k, (spec, f) in enumerate(render_frames(cam, frames, seed, scenes, lambda: bar.advance(task))):
+            writer.add(f"{k:05d}_{spec.scene}", f.image, f.labels, f.lanes)
+    console.print(f"{writer.close()}: {frames} frames of {cam.width} x {cam.height} px")
+
+
+@lanes_app.command("train")
+def lanes_train(
+    out: Annotated[Path, typer.Option(help="folder for checkpoint.pt, config.json, enet_sad.onnx")] = Path("out/train"),
+    steps: Annotated[int, typer.Option(help="optimiser steps")] = 2500,
+    batch: Annotated[int, typer.Option(help="images per step")] = 6,
+    frames: Annotated[int, typer.Option(help="training frames rendered from random roads")] = 3000,
+    seed: Annotated[int, typer.Option(help="seed of the data, augmentation and initialisation")] = 0,
+    sad_start: Annotated[int, typer.Option(help="step from which self attention distillation is on")] = 1500,
+    resume: Annotated[bool, typer.Option(help="continue from OUT/checkpoint.pt")] = False,
+    export: Annotated[Path | None, typer.Option(help="also write the ONNX model here")] = None,
+    threads: Annotated[int, typer.Option(help="torch threads")] = 2,
+) -> None:
+    """Train ENet-SAD on synthetic frames (PyTorch, CPU), then export it to ONNX. The defaults
+    give the shipped model (about 20 min on two cores)."""
+    import shutil
+
+    from hybridtrack.perception.train import TrainConfig, export_onnx, load_model, train
+
+    cfg = TrainConfig(steps=steps, batch=batch, frames=frames, seed=seed, sad_start=sad_start, threads=threads)
+    with Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                  TextColumn("{task.fields[loss]}"), console=err_console) as bar:
+        render = bar.add_task("render", total=frames, loss="")
+        task = bar.add_task("train", total=steps, loss="")
+
+        def on_step(k: int, loss: float) -> None:
+            bar.update(task, completed=k, loss=f"loss {loss:.4f}")
+
+        result = train(cfg, out, resume=resume, on_step=on_step, on_frame=lambda: bar.advance(render))
+    diff = export_onnx(load_model(out / "checkpoint.pt"), out / "enet_sad.onnx")
+    if export is not None:
+        export.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(out / "enet_sad.onnx", export)
+    losses = result["losses"]
+    head, tail = float(np.mean(losses[:50])), float(np.mean(losses[-50:]))
+    console.print(f"{out / 'enet_sad.onnx'}: loss {head:.4f} (first 50 steps) -> {tail:.4f} (last 50); "
+                  f"ONNX matches PyTorch within {diff:.1e}")
+
+
+@lanes_app.command("eval")
+def lanes_eval(
+    model: Annotated[Path | None, typer.Option(help="ONNX model (default: the shipped one)")] = None,
+    data: Annotated[Path | None, typer.Option(help="a CULane-format root instead of the synthetic test set")] = None,
+    split: Annotated[str, typer.Option(help="list file of --data")] = "test",
+    frames: Annotated[int, typer.Option(help="synthetic test frames (built-in scenarios, seed 1000)")] = 300,
+    json_path: Annotated[Path | None, typer.Option("--json", help="write f1, precision, recall, infer_ms_median")
+                         ] = None,
+) -> None:
+    """CULane F1 of a segmentation model on the held-out synthetic test set (or a CULane root)."""
+    from hybridtrack.perception.evaluate import evaluate
+
+    with Progress(TextColumn("[bold]lanes eval"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                  console=err_console, transient=True) as bar:
+        task = bar.add_task("", total=None)
+        out = evaluate(model, data, split, frames, lambda done, total: bar.update(task, completed=done, total=total))
+    console.print(f"{out['frames']} frames ({out['data']}): F1 {out['f1']:.3f}, precision {out['precision']:.3f}, "
+                  f"recall {out['recall']:.3f}; inference median {out['infer_ms_median']:.1f} ms (one thread)")
+    _write_json(json_path, out)
 
 
 def main() -> None:

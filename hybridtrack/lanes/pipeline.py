@@ -381,9 +381,23 @@ def paper_lane_reliability_px(lpts_u: float, road_width_px: float) -> bool:
 
 def make_frame_pipeline(vehicle, perception: str = "oracle"):
     """A callable turning a camera ``LaneFrame`` into a ``LaneResult`` (used by the simulator)."""
-    if perception != "oracle":
-        raise HybridtrackError(f"perception {perception!r} is not available yet; valid: oracle")
-    proc = LaneProcessor(CameraModel.from_vehicle(vehicle))
+    if perception not in ("oracle", "enet"):
+        raise HybridtrackError(f"unknown perception {perception!r}; valid: oracle, enet")
+    cam = CameraModel.from_vehicle(vehicle)
+    proc = LaneProcessor(cam)
+    if perception == "enet":  # RGB frame -> ENet-SAD labels at 1/5 scale -> CULane size -> the pipeline
+        from hybridtrack.perception.segmenter import EnetSegmenter
+
+        segmenter = EnetSegmenter()
+
+        def run_enet(frame) -> LaneResult:
+            small, _ = segmenter.segment(frame.image)
+            labels = cv2.resize(small, (cam.width, cam.height), interpolation=cv2.INTER_NEAREST)
+            return proc.process(labels, stamp=frame.stamp, validate=False)
+
+        run_enet.processor = proc
+        run_enet.segmenter = segmenter
+        return run_enet
 
     def run(frame) -> LaneResult:
         return proc.process(frame.labels, stamp=frame.stamp, validate=False)

@@ -145,6 +145,8 @@ def summarize(r: SimResult, reference: SimResult | None = None, shadow: ShadowTr
     out["switches"] = switches(r)
     out["max_switch_jump_deg"] = max_switch_jump_deg(r)
     out["step_time_us_median"] = float(np.median(r.control_us)) if len(r.control_us) else None
+    lane_ms = r.extras.get("perception_ms") or []
+    out["perception_ms_median"] = float(np.median(lane_ms)) if lane_ms else None  # per camera frame
     if r.tracker == "reference":
         out["rmse_steer_shadow_deg"] = 0.0  # the reference is its own shadow
     else:

@@ -104,8 +104,13 @@ class CameraFaults:
 @dataclass(frozen=True)
 class LaneFrame:
     stamp: float  # [s] exposure time
-    labels: np.ndarray | None  # (590, 1640) uint8, None for a dropped frame
+    labels: np.ndarray | None  # (590, 1640) uint8, None for a dropped frame (or an RGB frame)
     lines_visible: int  # how many of the four label slots have paint in view
+    image: np.ndarray | None = None  # (H, W, 3) uint8 BGR camera image (perception "enet")
+
+    @property
+    def dropped(self) -> bool:
+        return self.labels is None and self.image is None
 
 
 class OracleSegmenter:

@@ -20,6 +20,7 @@ import numpy as np
 from hybridtrack.errors import HybridtrackError
 from hybridtrack.lanes.pipeline import make_frame_pipeline
 from hybridtrack.maps.scenario import Scenario, load_scenario
+from hybridtrack.perception.render import RgbCamera
 from hybridtrack.sensors.camera import CameraFaults, CameraModel, OracleSegmenter
 from hybridtrack.sensors.gnss import GnssConfig, SimulatedGnss, fix_to_utm, rear_axle_to_antenna, sim_time_of
 from hybridtrack.sensors.imu import ImuConfig, SimulatedImu
@@ -89,7 +90,10 @@ def simulate(scenario: Scenario | str, tracker: str | Tracker, seed: int = 0, *,
     imu = SimulatedImu(cfg.imu, rng_imu)
     reader = NmeaReader()
     camera = CameraModel.from_vehicle(vehicle)
-    oracle = OracleSegmenter(camera, hdmap, cfg.camera_faults, rng_cam) if use_camera else None
+    oracle = None
+    if use_camera:
+        oracle = (OracleSegmenter(camera, hdmap, cfg.camera_faults, rng_cam) if perception == "oracle"
+                  else RgbCamera(hdmap, cfg.camera_faults, rng_cam))
 
     # initial pose from the start spec
     st0 = sc.start
@@ -117,6 +121,7 @@ def simulate(scenario: Scenario | str, tracker: str | Tracker, seed: int = 0, *,
     shadow_rec = {t_.name: ([], [], [], []) for t_ in shadow_trackers}
     control_t, control_us = [], []
     lane_results, lane_arrivals, dropped_frames = [], [], 0
+    perception_ms: list[float] = []  # wall time of each frame's lane measurement (inference + lane step)
     queue: list = []  # (arrival time, seq, kind, payload)
     seq = 0
     latest_fix = latest_imu = latest_lanes = None
@@ -180,8 +185,10 @@ def simulate(scenario: Scenario | str, tracker: str | Tracker, seed: int = 0, *,
                     if fix is not None:  # the vehicle's GNSS driver: stamp and UTM, once per fix
                         utm = fix_to_utm(fix, sc.utm_zone) if fix.has_position else None
                         latest_fix = replace(fix, stamp=sim_time_of(fix), utm=utm)
-            elif payload.labels is not None:
+            elif not payload.dropped:
+                t_lanes = time.perf_counter()
                 latest_lanes = lane_pipeline(payload)
+                perception_ms.append((time.perf_counter() - t_lanes) * 1e3)
                 lane_results.append(latest_lanes)
                 lane_arrivals.append(t)
             else:
@@ -255,7 +262,7 @@ def simulate(scenario: Scenario | str, tracker: str | Tracker, seed: int = 0, *,
         control_t=np.asarray(control_t), control_us=np.asarray(control_us), shadows=shadows_out,
         success=success, failed_at_m=failed_at, failure_reason=reason, finish_m=finish,
         lanes=LaneTrace.collect(lane_results, lane_arrivals, dropped_frames) if use_camera else None,
-        extras={"switch_log": list(getattr(driver, "switches", []))},
+        extras={"switch_log": list(getattr(driver, "switches", [])), "perception_ms": perception_ms},
     )
 
 

@@ -115,3 +115,21 @@ def test_bench_over_seeds_reports_every_run(tmp_path):
     proc = run_cli("bench", "--scenario", "straight", "--tracker", "reference", "--seeds", "2", "--json", str(out))
     assert "2/2" in proc.stdout
     assert [r["seed"] for r in json.loads(out.read_text())["runs"]] == [0, 1]
+
+
+def test_lanes_render_eval_and_process_a_camera_image(tmp_path):
+    root = tmp_path / "culane"
+    proc = run_cli("lanes", "render", str(root), "--frames", "6", "--scale", "5")
+    assert "6 frames of 328 x 118 px" in proc.stdout
+    listing = (root / "list" / "test_gt.txt").read_text().split("\n")
+    assert len([line for line in listing if line]) == 6 and listing[0].startswith("/synthetic/00000_straight.jpg")
+    out = tmp_path / "eval.json"
+    run_cli("lanes", "eval", "--data", str(root), "--json", str(out))
+    rec = json.loads(out.read_text())
+    assert {"f1", "precision", "recall", "infer_ms_median"} <= set(rec) and rec["frames"] == 6
+    assert 0.0 <= rec["f1"] <= 1.0
+    lanes = tmp_path / "lanes.json"
+    run_cli("lanes", "process", str(root / "synthetic" / "00000_straight.jpg"), "--enet", "--json", str(lanes))
+    assert json.loads(lanes.read_text())["lane_reliability"] in (0, 1)
+    bad = run_cli("lanes", "eval", "--model", str(tmp_path / "none.onnx"), check=False)
+    assert bad.returncode == 2 and "no such file" in bad.stderr and "Traceback" not in bad.stderr
