@@ -10,14 +10,22 @@ import numpy as np
 from hybridtrack.lanes.pipeline import LaneImageError, validate_labels
 
 
+def imread_checked(path: str | Path, what: str, error: type[Exception], flags: int = cv2.IMREAD_UNCHANGED
+                   ) -> np.ndarray:
+    """cv2.imread with ``error`` ("<what> <path>: ...") for a missing or unreadable file."""
+    p = Path(path)
+    if not p.is_file():
+        raise error(f"{what} {p}: no such file")
+    img = cv2.imread(str(p), flags)
+    if img is None:
+        raise error(f"{what} {p}: not a readable image (corrupt or not an image file)")
+    return img
+
+
 def read_label_png(path: str | Path) -> np.ndarray:
     """A label image from a PNG file; a clear error for a missing, unreadable or wrong file."""
     p = Path(path)
-    if not p.is_file():
-        raise LaneImageError(f"label image {p}: no such file")
-    img = cv2.imread(str(p), cv2.IMREAD_UNCHANGED)
-    if img is None:
-        raise LaneImageError(f"label image {p}: not a readable image file")
+    img = imread_checked(p, "label image", LaneImageError)
     if img.ndim == 3:
         if img.shape[2] in (3, 4) and np.array_equal(img[:, :, 0], img[:, :, 1]) and np.array_equal(
                 img[:, :, 0], img[:, :, 2]):

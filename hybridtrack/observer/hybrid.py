@@ -105,8 +105,9 @@ class Hybrid:
         self._run_all(obs)
         gps_ok = gps_reliable(obs.gnss, obs.t)
         lanes_ok = self._lanes_ok(obs)
-        wanted = select(gps_ok, self._road_is_complex(), lanes_ok)
-        why = f"gps={int(gps_ok)} map={int(self._road_is_complex())} lane={int(lanes_ok)}"
+        complex_road = self._road_is_complex()
+        wanted = select(gps_ok, complex_road, lanes_ok)
+        why = f"gps={int(gps_ok)} map={int(complex_road)} lane={int(lanes_ok)}"
         if wanted != self.active and self.active is not None and obs.t - self._since < self.p.dwell:
             wanted = self.active  # dwell: no switch yet
         if wanted != self.active:

@@ -17,6 +17,7 @@ import cv2
 import numpy as np
 
 from hybridtrack.errors import HybridtrackError
+from hybridtrack.lanes.io import imread_checked
 
 LABEL_DIR = "laneseg_label_w16"
 
@@ -132,11 +133,7 @@ class CulaneDataset:
         item = self.items[i]
         if item.labels is None:
             raise CulaneError(f"{item.image}: the list gives no label image")
-        if not item.labels.is_file():
-            raise CulaneError(f"label image {item.labels}: no such file")
-        lab = cv2.imread(str(item.labels), cv2.IMREAD_GRAYSCALE)
-        if lab is None:
-            raise CulaneError(f"label image {item.labels}: not a readable image")
+        lab = imread_checked(item.labels, "label image", CulaneError, cv2.IMREAD_GRAYSCALE)
         if lab.max() > 4:
             raise CulaneError(f"label image {item.labels}: labels must be 0..4, found {int(lab.max())}")
         return lab
@@ -148,11 +145,7 @@ class CulaneDataset:
 def read_image(path: str | Path) -> np.ndarray:
     """A colour image (H, W, 3) BGR uint8; CulaneError for a missing, corrupt or non-colour file."""
     p = Path(path)
-    if not p.is_file():
-        raise CulaneError(f"image {p}: no such file")
-    img = cv2.imread(str(p), cv2.IMREAD_UNCHANGED)
-    if img is None:
-        raise CulaneError(f"image {p}: not a readable image (corrupt or not an image file)")
+    img = imread_checked(p, "image", CulaneError)
     if img.ndim != 3 or img.shape[2] != 3:
         channels = 1 if img.ndim == 2 else img.shape[2]
         raise CulaneError(f"image {p}: needs 3 colour channels, has {channels}")

@@ -9,7 +9,6 @@ CULane labels of ``RoadRenderer``.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -119,7 +118,7 @@ def render_frames(camera: CameraModel, n: int, seed: int, scenes: str = "random"
 
 def scaled_camera(width: int, height: int) -> CameraModel:
     """The vehicle's camera at another resolution (same field of view and mount)."""
-    return dataclasses.replace(CameraModel.from_vehicle(IONIQ_ELECTRIC_2020), width=width, height=height)
+    return CameraModel.from_vehicle(IONIQ_ELECTRIC_2020).resized(width, height)
 
 
 def in_memory(camera: CameraModel, n: int, seed: int, scenes: str = "random", progress=None):

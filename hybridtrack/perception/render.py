@@ -320,9 +320,7 @@ class RgbCamera:
         from hybridtrack.perception.segmenter import INPUT_HEIGHT, INPUT_WIDTH
         from hybridtrack.vehicle.params import IONIQ_ELECTRIC_2020
 
-        cam = CameraModel.from_vehicle(vehicle or IONIQ_ELECTRIC_2020)
-        self.camera = CameraModel(width=INPUT_WIDTH, height=INPUT_HEIGHT, hfov=cam.hfov, x=cam.x, y=cam.y,
-                                  height_m=cam.height_m, pitch=cam.pitch)
+        self.camera = CameraModel.from_vehicle(vehicle or IONIQ_ELECTRIC_2020).resized(INPUT_WIDTH, INPUT_HEIGHT)
         self.renderer = RoadRenderer(self.camera, hdmap, texture_seed=int(rng.integers(1 << 30)))
         self.faults, self.rng = faults, rng
         day = Look.random(rng)

@@ -11,6 +11,7 @@ occluding vehicles, frame dropouts and false blobs. Markings absent in the map a
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -36,6 +37,10 @@ class CameraModel:
     @staticmethod
     def from_vehicle(params: VehicleParams, pitch: float = math.radians(2.0)) -> CameraModel:
         return CameraModel(x=params.camera_x, height_m=params.camera_height, pitch=pitch)
+
+    def resized(self, width: int, height: int) -> CameraModel:
+        """The same lens and mount at another resolution (fx scales with the width)."""
+        return dataclasses.replace(self, width=width, height=height)
 
     @property
     def fx(self) -> float:

@@ -61,12 +61,19 @@ def _operators(n: int, per_segment: int) -> tuple[np.ndarray, np.ndarray]:
     return np.array(rows_b), np.array(rows_d)
 
 
+def is_even(points: np.ndarray, seg: np.ndarray | None = None) -> bool:
+    """The points are evenly spaced (every spacing within 2 % of the mean): the fixed-operator case."""
+    seg = np.hypot(*np.diff(points, axis=0).T) if seg is None else seg
+    h = float(seg.mean())
+    return bool(np.all(np.abs(seg - h) <= 0.02 * h))
+
+
 def resample(points: np.ndarray, step: float = 0.1) -> tuple[np.ndarray, np.ndarray]:
     """Points (N, 2) -> (samples (M, 2) every ``step`` metres along a natural cubic spline, yaw (M,))."""
     seg = np.hypot(*np.diff(points, axis=0).T)
     h = float(seg.mean())
     per_segment = max(1, round(h / step))
-    if np.all(np.abs(seg - h) <= 0.02 * h):
+    if is_even(points, seg):
         b, d = _operators(len(points), per_segment)
         samples = b @ points
         deriv = d @ points

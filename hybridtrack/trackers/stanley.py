@@ -21,7 +21,7 @@ from hybridtrack.maps.scenario import Scenario
 from hybridtrack.trackers.base import Observation, SteeringCommand, register
 from hybridtrack.trackers.geometry import check_path
 from hybridtrack.trackers.localization import GpsPathClient, LocalizationParams
-from hybridtrack.trackers.spline import nearest_sample, resample
+from hybridtrack.trackers.spline import is_even, nearest_sample, resample
 from hybridtrack.units import wrap_angle
 from hybridtrack.vehicle.params import VehicleParams
 
@@ -51,8 +51,7 @@ def nearest_on_spline(points: np.ndarray, x: float, y: float, step: float = 0.1,
     of a point known to be close (the search then looks at its neighbours only).
     """
     if even is None:
-        spacing = np.hypot(*np.diff(points, axis=0).T)
-        even = bool(np.ptp(spacing) <= 0.02 * spacing.mean())
+        even = is_even(points)
     if not even:  # uneven points: the general spline over all samples
         samples, yaw = resample(points, step)
         i = int(np.argmin((samples[:, 0] - x) ** 2 + (samples[:, 1] - y) ** 2))
