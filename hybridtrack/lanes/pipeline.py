@@ -164,6 +164,7 @@ class LaneProcessor:
         self._row_pow = t_rows[:, None] ** np.arange(7)  # (rows, 7): t^0 .. t^6 of every row
         held = (np.arange(tv.size) % self.config.holdout == 0).astype(float)
         self._row_pow_split = np.hstack([self._row_pow * (1.0 - held)[:, None], self._row_pow * held[:, None]])
+        self._fit_row = held[: self._rows] == 0.0
         # (3, 1, 4, 4): ones on the (d+1) x (d+1) block of each degree
         self._pad_block = np.array([[np.pad(np.ones((d + 1, d + 1)), (0, 3 - d))] for d in DEGREES])
         # y = sum_j c_j t^j with t = a + b x  ->  y = sum_k (T c)_k x^k, T[k, j] = C(j, k) a^(j-k) b^k
@@ -273,6 +274,7 @@ class LaneProcessor:
         last_row = rows - 1 - seen[:, ::-1].argmax(axis=1)  # its nearest row
         # per lane, few numbers: plain Python from here is faster than more numpy calls
         counts = n_lr.sum(axis=1).tolist()
+        fit_rows = (seen & self._fit_row).sum(axis=1).tolist()  # distinct rows each fit rests on
         hi_all, lo_all = self._row_x[first_row].tolist(), self._row_x[last_row].tolist()
         span = [h - lo for h, lo in zip(hi_all, lo_all, strict=True)]  # meaningless for an empty lane
         valid = tuple(k > 0 and counts[k] >= cfg.min_pixels and span[k] >= cfg.min_span for k in range(nl))
@@ -280,7 +282,10 @@ class LaneProcessor:
         use, eye_rest, use_rhs = self._padding(valid)
         a = use * gram_fit + eye_rest  # (3, 5, 4, 4)
         rhs = use_rhs * vy_fit  # (3, 5, 4)
-        coefs = np.linalg.solve(a, rhs[..., None])[..., 0]  # (3, 5, 4), zeros beyond each degree
+        try:
+            coefs = np.linalg.solve(a, rhs[..., None])[..., 0]  # (3, 5, 4), zeros beyond each degree
+        except np.linalg.LinAlgError:  # a lane on fewer fit rows than a degree has coefficients
+            coefs = (np.linalg.pinv(a) @ rhs[..., None])[..., 0]  # that degree is refused below
         n_val = np.maximum(gram_val[:, 0, 0], 1.0)
         c_gram = (coefs[..., None, :] @ gram_val)[..., 0, :]  # (3, 5, 4): c' G per degree and lane
         rss = yy_val + (coefs * (c_gram - 2.0 * vy_val)).sum(-1)
@@ -296,8 +301,13 @@ class LaneProcessor:
                 lanes.append(LaneFit(label=lab_id, present=False, pixels=c, reason=reason))
                 continue
             # a short piece of line cannot carry a curvature (or its change): degree by visible extent
-            var = [max(v, 0.0) if span[lab_id] >= need else math.inf
-                   for v, need in zip(variances[lab_id], cfg.degree_spans, strict=True)]
+            # and a degree needs more distinct rows than it has coefficients
+            var = [max(v, 0.0) if span[lab_id] >= need and fit_rows[lab_id] > d else math.inf
+                   for v, need, d in zip(variances[lab_id], cfg.degree_spans, DEGREES, strict=True)]
+            if var[0] == math.inf:
+                reason = f"on {fit_rows[lab_id]} fit row(s): too few for a line"
+                lanes.append(LaneFit(label=lab_id, present=False, pixels=c, reason=reason))
+                continue
             # the smallest held-out variance; a higher degree must beat a lower one by a margin
             bar = min(var) * self._tie + self._var_floor
             k = next(i for i, v in enumerate(var) if v <= bar)

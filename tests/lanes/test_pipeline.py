@@ -66,6 +66,24 @@ def test_absent_lanes_say_why():
     assert not lanes[2].present and "0 pixels" in lanes[2].reason
 
 
+def test_a_lane_on_too_few_rows_is_fitted_by_a_line_or_refused():
+    proc = LaneProcessor(CAM)
+    tv, hold = proc.topview, proc.config.holdout
+    rows = [v for v in range(proc._rows) if v % hold][:: 40][:3]  # three fit rows, metres apart
+    top = np.zeros((tv.size, tv.size), np.uint8)
+    for v in rows[:2]:
+        top[v, 140:170] = 2  # two rows: a line, not a curve (their normal equations are singular)
+    for v in rows:
+        top[v, 100:130] = 3
+    top[rows[0], 180:200] = 4
+    top[rows[2] - rows[2] % hold, 180:200] = 4  # one fit row and one held-out row, metres apart
+    lanes = proc.fit(*proc.extract(top))
+    assert lanes[1].present and lanes[1].degree == 1 and math.isinf(lanes[1].variances[1])
+    assert lanes[2].present and lanes[2].degree <= 2
+    assert not lanes[3].present and "fit row" in lanes[3].reason
+    assert all(np.isfinite(lane.coefficients).all() for lane in lanes if lane.present)
+
+
 def test_short_lanes_cannot_take_a_cubic():
     lanes, _ = fit_top(synthetic_top({2: lambda x: 1.0 + 0.01 * x**2}, x_lo=6.0, x_hi=13.0))
     assert lanes[1].present and lanes[1].degree <= 2
