@@ -243,17 +243,17 @@ def lanes_render(
 @lanes_app.command("train")
 def lanes_train(
     out: Annotated[Path, typer.Option(help="folder for checkpoint.pt, config.json, enet_sad.onnx")] = Path("out/train"),
-    steps: Annotated[int, typer.Option(help="optimiser steps")] = 2500,
+    steps: Annotated[int, typer.Option(help="optimiser steps")] = 3000,
     batch: Annotated[int, typer.Option(help="images per step")] = 6,
-    frames: Annotated[int, typer.Option(help="training frames rendered from random roads")] = 3000,
+    frames: Annotated[int, typer.Option(help="training frames rendered from random roads")] = 3600,
     seed: Annotated[int, typer.Option(help="seed of the data, augmentation and initialisation")] = 0,
-    sad_start: Annotated[int, typer.Option(help="step from which self attention distillation is on")] = 1500,
+    sad_start: Annotated[int, typer.Option(help="step from which self attention distillation is on")] = 1800,
     resume: Annotated[bool, typer.Option(help="continue from OUT/checkpoint.pt")] = False,
     export: Annotated[Path | None, typer.Option(help="also write the ONNX model here")] = None,
     threads: Annotated[int, typer.Option(help="torch threads")] = 2,
 ) -> None:
     """Train ENet-SAD on synthetic frames (PyTorch, CPU), then export it to ONNX. The defaults
-    give the shipped model (about 20 min on two cores)."""
+    give the shipped model (about 22 min on two idle cores)."""
     import shutil
 
     from hybridtrack.perception.train import TrainConfig, export_onnx, load_model, train

@@ -23,9 +23,44 @@ RUN_OUT = 65.0  # [m] frames start this far before the route's end (the camera s
 
 
 def random_scenario(rng: np.random.Generator, name: str = "random") -> Scenario:
-    """A random road of 250-450 m in the scenario format (validated by the same loader): arcs of
-    12-600 m, one to three lanes each way or a wide single lane, and stretches where the markings
-    are worn, missing or of another type."""
+    """A random road in the scenario format (validated by the same loader). Three families:
+
+    - open road (70 %): 250-450 m of straights, arcs of 12-600 m and clothoids, one to three lanes
+      each way or a wide single lane, and stretches where markings are worn, missing or changed;
+    - roundabout (15 %): an entry curve, 120-300 deg of a 10-20 m ring with one wide lane whose
+      markings are mostly worn, an exit curve; the mouths mostly unmarked;
+    - junction box (15 %): a multi-lane road into an unmarked box, turned through (radius 10-25 m)
+      or crossed straight, and out on the far road.
+
+    None of them is a built-in scenario: the test set renders those."""
+    family = rng.choice(["road", "roundabout", "box"], p=[0.7, 0.15, 0.15])
+    data = {
+        "name": name,
+        "origin": {"lat": 35.70, "lon": 128.45, "heading_deg": float(rng.uniform(0, 360))},
+        "markings": [],
+        "layout": [],
+        "tags": [],
+        "speed": [{"from": 0, "kmh": 40}],
+    }
+    if family == "roundabout":
+        _roundabout(rng, data)
+    elif family == "box":
+        _junction_box(rng, data)
+    else:
+        _open_road(rng, data)
+    return _build(data, f"random road ({name}, {family})")
+
+
+def _lanes(rng: np.random.Generator, width: float, same: int, opposing: int) -> dict:
+    """The scenario's lane layout, the ego lane drawn among the same-direction lanes."""
+    return {"width": width, "same_direction": same, "opposing": opposing, "ego": int(rng.integers(1, same + 1))}
+
+
+def _turn(rng: np.random.Generator) -> str:
+    return str(rng.choice(["left", "right"]))
+
+
+def _open_road(rng: np.random.Generator, data: dict) -> None:
     road, length = [], 0.0
     while length < 250.0:
         kind = rng.choice(["straight", "arc", "arc", "clothoid"])
@@ -36,7 +71,7 @@ def random_scenario(rng: np.random.Generator, name: str = "random") -> Scenario:
             radius = float(rng.choice([rng.uniform(12, 25), rng.uniform(25, 80), rng.uniform(80, 600)],
                                       p=[0.2, 0.4, 0.4]))
             angle = float(min(rng.uniform(10, 70), math.degrees(120.0 / radius)))
-            seg = {"type": "arc", "radius": radius, "angle_deg": angle, "turn": str(rng.choice(["left", "right"]))}
+            seg = {"type": "arc", "radius": radius, "angle_deg": angle, "turn": _turn(rng)}
             length += radius * math.radians(angle)
         else:
             k = float(rng.uniform(0.002, 0.02)) * float(rng.choice([-1, 1]))
@@ -48,18 +83,10 @@ def random_scenario(rng: np.random.Generator, name: str = "random") -> Scenario:
     same = int(rng.integers(1, 4))
     opposing = int(rng.integers(0, 2)) if same < 3 else 0
     width = float(rng.uniform(3.0, 3.8))
-    if rng.random() < 0.15:  # a wide single lane (a roundabout ring, a ramp)
+    if rng.random() < 0.15:  # a wide single lane (a ramp)
         same, opposing, width = 1, 0, float(rng.uniform(4.5, 5.5))
-    data = {
-        "name": name,
-        "origin": {"lat": 35.70, "lon": 128.45, "heading_deg": float(rng.uniform(0, 360))},
-        "lanes": {"width": width, "same_direction": same, "opposing": opposing,
-                  "ego": int(rng.integers(1, same + 1))},
-        "road": road,
-        "markings": [],
-        "tags": [],
-        "speed": [{"from": 0, "kmh": 40}],
-    }
+    data["lanes"] = _lanes(rng, width, same, opposing)
+    data["road"] = road
     for _ in range(int(rng.integers(0, 5))):  # worn, missing (junction mouths, intersections) or changed
         a = float(rng.uniform(0, length - 40))
         which = rng.choice(["left", "right", "lane", "all"], p=[0.2, 0.2, 0.2, 0.4])
@@ -69,7 +96,55 @@ def random_scenario(rng: np.random.Generator, name: str = "random") -> Scenario:
     if rng.random() < 0.3:
         a = float(rng.uniform(0, length / 2))
         data["tags"].append({"from": a, "to": a + float(rng.uniform(80, 200)), "tag": "tunnel"})
-    return _build(data, f"random road ({name})")
+
+
+def _roundabout(rng: np.random.Generator, data: dict) -> None:
+    ring = float(rng.uniform(10, 20))
+    entry_r = float(rng.uniform(12, 25))
+    side = _turn(rng)
+    other = "left" if side == "right" else "right"
+    entry_a, ring_a, exit_a = float(rng.uniform(30, 60)), float(rng.uniform(120, 300)), float(rng.uniform(30, 60))
+    lead, tail = float(rng.uniform(30, 60)), float(rng.uniform(70, 100))
+    data["road"] = [{"type": "straight", "length": lead},
+                    {"type": "arc", "radius": entry_r, "angle_deg": entry_a, "turn": side},
+                    {"type": "arc", "radius": ring, "angle_deg": ring_a, "turn": other},
+                    {"type": "arc", "radius": entry_r, "angle_deg": exit_a, "turn": side},
+                    {"type": "straight", "length": tail}]
+    a = lead
+    b = a + entry_r * math.radians(entry_a)
+    c = b + ring * math.radians(ring_a)
+    d = c + entry_r * math.radians(exit_a)
+    width = float(rng.uniform(3.0, 3.6))
+    data["lanes"] = {"width": width, "same_direction": 1, "opposing": int(rng.integers(0, 2)), "ego": 1}
+    data["layout"].append({"from": a, "to": d, "width": float(rng.uniform(4.3, 5.8)), "same_direction": 1,
+                           "opposing": 0, "ego": 1})
+    mouth = ["none", "faint", "dashed"]
+    data["markings"] += [
+        {"from": a, "to": b, "which": "all", "type": str(rng.choice(mouth, p=[0.6, 0.3, 0.1]))},
+        {"from": b, "to": c, "which": "all", "type": str(rng.choice(["faint", "solid", "dashed", "none"],
+                                                                    p=[0.6, 0.2, 0.1, 0.1]))},
+        {"from": c, "to": d, "which": "all", "type": str(rng.choice(mouth, p=[0.6, 0.3, 0.1]))},
+    ]
+
+
+def _junction_box(rng: np.random.Generator, data: dict) -> None:
+    same, opposing = int(rng.integers(1, 3)), int(rng.integers(1, 3))
+    width = float(rng.uniform(3.0, 3.6))
+    lead, tail = float(rng.uniform(30, 60)), float(rng.uniform(70, 100))
+    apron = float(rng.uniform(3, 10))
+    if rng.random() < 0.7:
+        radius, angle = float(rng.uniform(10, 25)), float(rng.uniform(60, 95))
+        turn = {"type": "arc", "radius": radius, "angle_deg": angle, "turn": _turn(rng)}
+        box = radius * math.radians(angle)
+    else:
+        box = float(rng.uniform(20, 40))
+        turn = {"type": "straight", "length": box}
+    data["lanes"] = _lanes(rng, width, same, opposing)
+    data["road"] = [{"type": "straight", "length": lead}, {"type": "straight", "length": apron}, turn,
+                    {"type": "straight", "length": apron}, {"type": "straight", "length": tail}]
+    data["markings"].append({"from": lead, "to": lead + 2 * apron + box, "which": "all", "type": "none"})
+    data["corridor"] = [{"from": lead, "to": lead + 2 * apron + box, "left": float(rng.uniform(3.5, 7.0)),
+                         "right": float(rng.uniform(4.0, 7.0))}]
 
 
 @dataclass(frozen=True)

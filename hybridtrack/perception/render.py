@@ -161,7 +161,6 @@ class RoadRenderer:
             self._tunnel_lights(img, x, y, yaw, s)
         # markings
         paint_img = np.zeros((h, w), np.uint8)
-        colours = {}
         for i in active:
             win = self._window(i, s)
             b = self.hdmap.boundaries[i]
@@ -170,19 +169,16 @@ class RoadRenderer:
             if not paint.any():
                 continue
             polys = self._lines._strips(vx, vy, paint, stride=3)
-            faint = (b.marking[win] == 3).any()
-            code = 2 if self._center[i] else 1
-            if polys:
+            if polys:  # code: 1 white, 2 yellow (centre line); + 2 where the line is worn (faint)
+                code = (2 if self._center[i] else 1) + (2 if (b.marking[win] == 3).any() else 0)
                 cv2.fillPoly(paint_img, polys, code, lineType=cv2.LINE_8)
-                colours[code] = faint
-        mask = paint_img > 0
-        if mask.any():
-            white = np.array((235, 235, 235), np.float32)
-            yellow = np.array((40, 190, 230), np.float32)
-            contrast = look.paint * (0.45 if any(colours.values()) else 1.0)
-            for code, colour in ((1, white), (2, yellow)):
-                m = paint_img == code
-                img[m] = img[m] * (1.0 - contrast) + colour * contrast
+        white = np.array((235, 235, 235), np.float32)
+        yellow = np.array((40, 190, 230), np.float32)
+        for code, colour, contrast in ((1, white, 1.0), (2, yellow, 1.0), (3, white, 0.45), (4, yellow, 0.45)):
+            m = paint_img == code
+            if m.any():
+                c = look.paint * contrast
+                img[m] = img[m] * (1.0 - c) + colour * c
         self._shadows(img, look.shadows, s, x, y, yaw, rng)
         self._vehicles(img, look.vehicles, s, lateral, x, y, yaw, rng)
         img *= look.brightness

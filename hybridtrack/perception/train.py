@@ -22,12 +22,12 @@ from hybridtrack.perception.segmenter import INPUT_HEIGHT, INPUT_WIDTH, PAD_HEIG
 
 @dataclass(frozen=True)
 class TrainConfig:
-    steps: int = 2500
+    steps: int = 3000
     batch: int = 6
     lr: float = 2e-3  # Adam, decayed as (1 - step / steps) ** 0.9
-    frames: int = 3000  # training frames rendered from random roads
+    frames: int = 3600  # training frames rendered from random roads
     seed: int = 0
-    sad_start: int = 1500  # step from which the SAD loss is on
+    sad_start: int = 1800  # step from which the SAD loss is on
     sad_weight: float = 0.1
     augment_p: float = 0.15  # probability of each augmentation family
     checkpoint_every: int = 250
