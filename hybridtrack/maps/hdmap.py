@@ -10,13 +10,13 @@ route, sampled every ``SAMPLE_SPACING`` metres, so every query is an index looku
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
 
 from hybridtrack.errors import PathError
+from hybridtrack.jit import jit
 from hybridtrack.maps.geometry import SAMPLE_SPACING, Polyline
 
 MARKING_CODES = {"none": 0, "solid": 1, "dashed": 2, "faint": 3}
@@ -117,7 +117,8 @@ class HDMap:
     complex_radius: float = 30.0  # [m] R_complex
     _complex: np.ndarray | None = field(default=None, repr=False)
     _waypoints: dict = field(default_factory=dict, repr=False)
-    _scalars: tuple | None = field(default=None, repr=False)
+    _table: np.ndarray | None = field(default=None, repr=False)
+    _next_change: list | None = field(default=None, repr=False)
 
     def __post_init__(self):
         n = len(self.route.s)
@@ -136,52 +137,14 @@ class HDMap:
 
     # --- projection onto the route ---
     def project(self, x: float, y: float, s_hint: float | None = None, window: float = 8.0) -> Projection:
-        """Nearest route point to (x, y): a local search around s_hint, or over the whole route."""
-        r = self.route
-        if s_hint is not None:
-            hit = self._track(x, y, s_hint)
-            if hit is not None:
-                return hit
-        if s_hint is None:
-            i = int(np.argmin((r.x - x) ** 2 + (r.y - y) ** 2))
-        else:
-            c = self.index(s_hint)
-            k = int(window / SAMPLE_SPACING)
-            lo, hi = max(0, c - k), min(len(r.s), c + k + 1)
-            d2 = (r.x[lo:hi] - x) ** 2 + (r.y[lo:hi] - y) ** 2
-            i = lo + int(np.argmin(d2))
-        i = int(i)
-        dx, dy = x - float(r.x[i]), y - float(r.y[i])
-        c, sn = math.cos(r.yaw[i]), math.sin(r.yaw[i])
-        along = dx * c + dy * sn
-        lateral = -dx * sn + dy * c
-        s = min(max(float(r.s[i] + along), 0.0), r.length)
-        return Projection(s=s, lateral=float(lateral), index=i, yaw=float(r.yaw[i]))
-
-    def _track(self, x: float, y: float, s_hint: float) -> Projection | None:
-        """Follow the route from a nearby station with a few scalar steps (the common case of a
-        vehicle that moved less than a few metres since the last query); None if it does not
-        settle, then the caller searches a window."""
-        if self._scalars is None:  # plain lists: scalar access is several times faster than numpy's
+        """Nearest route point to (x, y): followed from s_hint with a few steps along the route (the
+        common case of a vehicle that moved less than a few metres since the last query), else a
+        search of the window around s_hint, or of the whole route without a hint."""
+        if self._table is None:  # (N, 6): x, y, cos(yaw), sin(yaw), s, yaw per route sample
             r = self.route
-            self._scalars = (r.x.tolist(), r.y.tolist(), np.cos(r.yaw).tolist(), np.sin(r.yaw).tolist(),
-                             r.s.tolist(), r.yaw.tolist())
-        xs, ys, cs, sns, ss, yaws = self._scalars
-        last = len(ss) - 1
-        i = min(max(round(s_hint / SAMPLE_SPACING), 0), last)
-        for _ in range(4):
-            c, sn = cs[i], sns[i]
-            dx, dy = x - xs[i], y - ys[i]
-            along = dx * c + dy * sn
-            j = min(max(i + round(along / SAMPLE_SPACING), 0), last)
-            if j == i:
-                lateral = -dx * sn + dy * c
-                if abs(lateral) > 10.0:  # far from the route: let the window search decide
-                    return None
-                s = min(max(ss[i] + along, 0.0), ss[last])
-                return Projection(s=s, lateral=lateral, index=i, yaw=yaws[i])
-            i = j
-        return None
+            self._table = np.ascontiguousarray(np.column_stack([r.x, r.y, np.cos(r.yaw), np.sin(r.yaw), r.s, r.yaw]))
+        return Projection(*_project(self._table, x, y, -1.0 if s_hint is None else float(s_hint), window,
+                                    SAMPLE_SPACING))
 
     def project_many(self, points: np.ndarray, s_hints: np.ndarray, window: float = 8.0):
         """Vectorised local projection of points (N, 2) near stations s_hints (N,).
@@ -206,6 +169,12 @@ class HDMap:
         The points are the map's own waypoints (route samples), starting at the one nearest to s,
         so consecutive points are exactly ``spacing`` apart along the route.
         """
+        rows, lo = self.waypoints(s, n, spacing)
+        return rows[lo : lo + n]
+
+    def waypoints(self, s: float, n: int = 30, spacing: float = 1.0) -> tuple[np.ndarray, int]:
+        """``global_path`` as (rows, lo): the path is rows[lo : lo + n], rows the route decimated to
+        the spacing (for per-cycle kernels that read the window without a slice being made)."""
         cached = self._waypoints.get(spacing)
         if cached is None:  # the route decimated to the spacing, one contiguous array per phase
             step = max(1, round(spacing / SAMPLE_SPACING))
@@ -213,11 +182,10 @@ class HDMap:
             cached = self._waypoints[spacing] = (step, [np.ascontiguousarray(xy[k::step]) for k in range(step)])
         step, phases = cached
         i0 = self.index(s)
-        start = i0 // step
-        pts = phases[i0 % step][start : start + n]
-        if len(pts) < n:
+        rows, lo = phases[i0 % step], i0 // step
+        if lo + n > len(rows):
             raise PathError(f"no global path: station {s:.1f} m is within {n * spacing:.0f} m of the route's end")
-        return pts
+        return rows, lo
 
     def road_info(self, s: float) -> RoadInfo:
         i = self.index(s)
@@ -229,6 +197,17 @@ class HDMap:
 
     def is_complex(self, s: float) -> bool:
         return bool(self._complex[self.index(s)])
+
+    def distance_to_complex_change(self, s: float, horizon: float) -> float | None:
+        """[m] from station s to where the complex flag next changes, if within ``horizon`` m."""
+        if self._next_change is None:  # per sample: the station of the next change (a list: read per cycle)
+            flag = self._complex
+            change = np.flatnonzero(flag[1:] != flag[:-1]) + 1
+            nxt = np.searchsorted(change, np.arange(len(flag)), side="right")
+            ahead = np.append(change * SAMPLE_SPACING, np.inf)[nxt]
+            self._next_change = ahead.tolist()
+        d = self._next_change[self.index(s)] - s
+        return d if d <= horizon else None
 
     def corridor_lines(self) -> tuple[np.ndarray, np.ndarray]:
         """The corridor's left and right limits as (N, 2) UTM polylines."""
@@ -245,3 +224,35 @@ class HDMap:
         padded = np.concatenate([flag, np.zeros(k, dtype=bool)]).astype(np.int32)
         csum = np.concatenate([[0], np.cumsum(padded)])
         return (csum[np.arange(n) + k + 1] - csum[np.arange(n)]) > 0
+
+
+@jit
+def _project(table, x, y, s_hint, window, spacing):
+    """(s, lateral, index, yaw) of the route sample nearest to (x, y); ``s_hint`` < 0: no hint."""
+    last = table.shape[0] - 1
+    if s_hint >= 0.0:
+        i = min(max(int(round(s_hint / spacing)), 0), last)
+        for _ in range(4):  # follow the route: a step of the along-track offset at a time
+            dx, dy = x - table[i, 0], y - table[i, 1]
+            along = dx * table[i, 2] + dy * table[i, 3]
+            j = min(max(i + int(round(along / spacing)), 0), last)
+            if j == i:
+                lateral = -dx * table[i, 3] + dy * table[i, 2]
+                if abs(lateral) <= 10.0:  # else far from the route: the window search decides
+                    return min(max(table[i, 4] + along, 0.0), table[last, 4]), lateral, i, table[i, 5]
+                break
+            i = j
+        c = min(max(int(round(s_hint / spacing)), 0), last)
+        k = int(window / spacing)
+        lo, hi = max(0, c - k), min(last + 1, c + k + 1)
+    else:
+        lo, hi = 0, last + 1
+    i, best = lo, np.inf
+    for q in range(lo, hi):
+        d = (table[q, 0] - x) ** 2 + (table[q, 1] - y) ** 2
+        if d < best:
+            i, best = q, d
+    dx, dy = x - table[i, 0], y - table[i, 1]
+    along = dx * table[i, 2] + dy * table[i, 3]
+    lateral = -dx * table[i, 3] + dy * table[i, 2]
+    return min(max(table[i, 4] + along, 0.0), table[last, 4]), lateral, i, table[i, 5]

@@ -33,11 +33,14 @@ class PidFilter:
         self.out, self.integral, self.previous_error = delta, 0.0, 0.0
 
     def __call__(self, raw: float) -> float:
+        dt, clamp = self.dt, self.i_clamp
         e = raw - self.out
-        self.integral = min(max(self.integral + e * self.dt, -self.i_clamp), self.i_clamp)
-        deriv = (e - self.previous_error) / self.dt
+        i = self.integral + e * dt
+        i = clamp if i > clamp else -clamp if i < -clamp else i  # min/max, without two calls a cycle
+        self.integral = i
+        deriv = (e - self.previous_error) / dt
         self.previous_error = e
-        self.out += (self.kp * e + self.ki * self.integral + self.kd * deriv) * self.dt
+        self.out += (self.kp * e + self.ki * i + self.kd * deriv) * dt
         return self.out
 
 

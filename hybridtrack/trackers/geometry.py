@@ -10,6 +10,7 @@ import math
 import numpy as np
 
 from hybridtrack.errors import PathError
+from hybridtrack.jit import jit
 from hybridtrack.units import KMH_PER_MPS
 
 LD_MIN, LD_MAX = 2.0, 29.0  # [m] clamp of the look-ahead distance (SPEC section 6)
@@ -25,7 +26,7 @@ def lookahead_distance(v: float) -> float:
     """
     z = (v * KMH_PER_MPS - 20.0) / 15.0
     ld = 19.0 + 10.0 * (1.0 / (1.0 + math.exp(-z)) - 0.5)
-    return min(max(ld, LD_MIN), LD_MAX)
+    return LD_MIN if ld < LD_MIN else LD_MAX if ld > LD_MAX else ld
 
 
 def check_path(path: np.ndarray, name: str = "path") -> np.ndarray:
@@ -49,40 +50,40 @@ def target_point(path, ld: float, shift_x: float = 0.0, pose: tuple[float, float
     """The point at distance ``ld`` from the rear axle, interpolated between the two path points
     that bracket ``ld`` (paper: vision path processing). Beyond the path's end: its last point.
 
-    ``path`` ((N, 2), near to far) is in the vehicle frame, read as shifted back by ``shift_x``
-    metres (the distance driven since it was measured); or, with ``pose`` = (x, y, yaw) of the
-    rear axle, in the world frame, each point rotated into the vehicle frame as it is read.
-    Plain Python: it stops at the bracket, after half of a 31-point path on average, faster than
-    numpy on so few points. ``start``: an index known to lie inside the circle (for a map path
-    whose points are 1 m apart from the rear axle on, about ld - 3), where the scan begins.
-    Returns the target in the vehicle frame.
+    ``path`` ((N, 2), N >= 2, near to far) is in the vehicle frame, read as shifted back by
+    ``shift_x`` metres (the distance driven since it was measured); or, with ``pose`` = (x, y, yaw)
+    of the rear axle, in the world frame. ``start``: an index known to lie inside the circle (for
+    a map path whose points are 1 m apart from the rear axle on, about ld - 3), where the scan
+    begins. Returns the target in the vehicle frame.
     """
+    p = path if isinstance(path, np.ndarray) and path.dtype == np.float64 else np.asarray(path, dtype=float)
     if pose is None:
-        c, s, ox, oy = 1.0, 0.0, shift_x, 0.0
-    else:
-        c, s, ox, oy = math.cos(pose[2]), math.sin(pose[2]), pose[0], pose[1]
-    # distances from the rear axle do not depend on the frame: the bracket is found on the raw
-    # offsets and only the interpolated target is rotated
-    pts = None
+        return _target(p, 0, len(p), ld, 1.0, 0.0, shift_x, 0.0, start)
+    return _target(p, 0, len(p), ld, math.cos(pose[2]), math.sin(pose[2]), pose[0], pose[1], start)
+
+
+@jit
+def _target(rows, lo, hi, ld, c, s, ox, oy, start):
+    """target_point's scan over the path rows[lo:hi] (a window of a longer array: no slice made).
+    Distances from the rear axle do not depend on the frame, so the bracket is found on the raw
+    offsets from (ox, oy) and only the target is rotated (c, s)."""
+    n = hi - lo
+    k0, first = 0, True
     pdx = pdy = pd = 0.0
     if start > 0:
-        start = min(start, len(path) - 1)
-        pts = path[start:].tolist() if isinstance(path, np.ndarray) else path[start:]
-        pdx, pdy = pts[0][0] - ox, pts[0][1] - oy
+        i = lo + min(start, n - 1)
+        pdx, pdy = rows[i, 0] - ox, rows[i, 1] - oy
         pd = math.hypot(pdx, pdy)
         if pd < ld:
-            pts = pts[1:]
+            k0, first = i + 1 - lo, False
         else:  # the hint was wrong: scan from the beginning
-            pts, start, pdx, pdy, pd = None, 0, 0.0, 0.0, 0.0
-    if pts is None:
-        pts = path.tolist() if isinstance(path, np.ndarray) else list(path)
-    first = start == 0
-    for qx0, qy0 in pts:
-        dx, dy = qx0 - ox, qy0 - oy
+            pdx = pdy = pd = 0.0
+    for k in range(lo + k0, hi):
+        dx, dy = rows[k, 0] - ox, rows[k, 1] - oy
         qd = math.hypot(dx, dy)
         if qd >= ld:
             if first:  # the path starts beyond the circle: interpolate on its first segment
-                nx, ny = pts[1][0] - ox, pts[1][1] - oy
+                nx, ny = rows[lo + 1, 0] - ox, rows[lo + 1, 1] - oy
                 nd = math.hypot(nx, ny)
                 a = 0.0 if nd == qd else min(max((ld - qd) / (nd - qd), 0.0), 1.0)
                 wx, wy = dx + a * (nx - dx), dy + a * (ny - dy)

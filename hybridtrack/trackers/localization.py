@@ -12,8 +12,10 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 from hybridtrack.errors import ObservationError
-from hybridtrack.sensors.gnss import antenna_to_rear_axle, fix_to_utm
+from hybridtrack.sensors.gnss import fix_to_utm
 from hybridtrack.trackers.base import Observation
+
+N_WAYPOINTS = 30  # the paper's global path: 30 map points, 1 m apart
 
 
 @dataclass(frozen=True)
@@ -37,11 +39,15 @@ def check_motion(obs: Observation) -> None:
 
 
 def gnss_pose(obs: Observation, lever_x: float, utm_zone: int, params: LocalizationParams) -> Pose:
-    """The rear-axle pose now from the latest fix and IMU sample."""
-    check_motion(obs)
-    fix, imu = obs.gnss, obs.imu
+    """The rear-axle pose now from the latest fix and IMU sample (one function: it runs every cycle)."""
+    v, fix, imu = obs.speed, obs.gnss, obs.imu
+    if not math.isfinite(v):
+        raise ObservationError(f"speed is not finite: {v}")
     if imu is None:
         raise ObservationError("no IMU sample yet")
+    yaw = imu.yaw
+    if not math.isfinite(yaw):
+        raise ObservationError(f"IMU yaw is not finite: {yaw}")
     if obs.t - imu.stamp > params.max_imu_age:
         raise ObservationError(f"IMU data is stale ({obs.t - imu.stamp:.2f} s old)")
     if fix is None or fix.stamp is None:
@@ -51,10 +57,11 @@ def gnss_pose(obs: Observation, lever_x: float, utm_zone: int, params: Localizat
     age = obs.t - fix.stamp
     if age > params.max_gnss_age:
         raise ObservationError(f"GNSS data is stale ({age:.2f} s old)")
-    ax, ay = fix_to_utm(fix, utm_zone)
-    x, y = antenna_to_rear_axle(ax, ay, imu.yaw, lever_x)
-    step = obs.speed * max(age, 0.0)
-    return Pose(x + step * math.cos(imu.yaw), y + step * math.sin(imu.yaw), imu.yaw, obs.speed)
+    ax, ay = fix.utm if fix.utm is not None else fix_to_utm(fix, utm_zone)
+    # the antenna's lever arm removed, then carried forward over the fix's age with the wheel speed
+    c, sn = math.cos(yaw), math.sin(yaw)
+    step = v * age if age > 0.0 else 0.0
+    return Pose(ax - c * lever_x + step * c, ay - sn * lever_x + step * sn, yaw, v)
 
 
 class GpsPathClient:
@@ -72,8 +79,9 @@ class GpsPathClient:
         self.s: float | None = None  # [m] the station last matched
 
     def locate(self, obs: Observation):
-        """(pose, waypoints (30, 2) UTM); raises ObservationError or PathError."""
+        """(pose, rows, lo): the map's 30 waypoints ahead are rows[lo : lo + 30] (UTM, see
+        ``HDMap.waypoints``); raises ObservationError or PathError."""
         pose = gnss_pose(obs, self.lever_x, self.utm_zone, self.params)
-        proj = self.hdmap.project(pose.x, pose.y, self.s, window=4.0 if self.s is not None else 8.0)
-        self.s = proj.s
-        return pose, self.hdmap.global_path(proj.s)
+        s = self.hdmap.project(pose.x, pose.y, self.s, 4.0 if self.s is not None else 8.0).s
+        self.s = s
+        return (pose, *self.hdmap.waypoints(s, N_WAYPOINTS))

@@ -17,13 +17,8 @@ from hybridtrack.errors import ObservationError, PathError
 from hybridtrack.maps.scenario import Scenario
 from hybridtrack.trackers.base import Observation, SteeringCommand, register
 from hybridtrack.trackers.filters import PidFilter, rate_compensate
-from hybridtrack.trackers.geometry import (
-    check_path,
-    lookahead_distance,
-    pure_pursuit_angle,
-    target_point,
-)
-from hybridtrack.trackers.localization import GpsPathClient, LocalizationParams, check_motion
+from hybridtrack.trackers.geometry import _target, check_path, lookahead_distance, pure_pursuit_angle
+from hybridtrack.trackers.localization import N_WAYPOINTS, GpsPathClient, LocalizationParams, check_motion
 from hybridtrack.vehicle.params import VehicleParams
 
 
@@ -59,6 +54,9 @@ class PurePursuit:
         self.p = params
         self.rate_hz = params.rate_hz
         self._pid = PidFilter(params.kp, params.ki, params.kd, 1.0 / params.rate_hz, params.i_clamp)
+        # read every cycle: kept as plain attributes
+        self._wheelbase, self._max_steer, self._threshold = vehicle.wheelbase, vehicle.max_steer, params.threshold
+        self._k_us = vehicle.understeer_gradient if params.understeer else 0.0
         self.reset()
 
     def reset(self, steer: float = 0.0) -> None:
@@ -84,19 +82,27 @@ class PurePursuit:
             raise ObservationError(f"speed is not finite: {v}")
         if not checked:
             path = check_path(path)
-        ld = lookahead_distance(max(v, 0.0))
-        start = max(int(ld / spacing) - 3, 0) if spacing else 0
-        tx, ty = target_point(path, ld, shift_x, pose, start)
+        if pose is None:
+            return self._cycle(path, 0, len(path), v, 1.0, 0.0, shift_x, 0.0, spacing or 0.0)
+        c, s = math.cos(pose[2]), math.sin(pose[2])
+        return self._cycle(path, 0, len(path), v, c, s, pose[0], pose[1], spacing or 0.0)
+
+    def _cycle(self, rows, lo: int, hi: int, v: float, c: float, s: float, ox: float, oy: float,
+               spacing: float) -> float:
+        """``steer_for`` on the checked path rows[lo:hi], read from (ox, oy) and rotated by the yaw
+        (c = cos, s = sin); positional, as it runs every cycle."""
+        ld = lookahead_distance(v if v > 0.0 else 0.0)  # (conditionals: min / max calls cost here)
+        start = int(ld / spacing) - 3 if spacing else 0
+        tx, ty = _target(rows, lo, hi, ld, c, s, ox, oy, start)  # geometry.target_point's scan
         if tx <= 0.0:
             raise PathError("the target point is behind the rear axle")
         self.last_target = (tx, ty)
-        raw = pure_pursuit_angle(tx, ty, self.vehicle.wheelbase)
-        if self.p.understeer:  # the arc's curvature 2 sin(alpha) / ld = 2 ty / ld^2, at v^2 * kappa
-            raw += self.vehicle.understeer_gradient * v * v * 2.0 * ty / (tx * tx + ty * ty)
-        filtered = self._pid(raw)
-        limited = rate_compensate(filtered, self._steer, self.p.threshold)
-        lim = self.vehicle.max_steer
-        self._steer = min(max(limited, -lim), lim)
+        raw = pure_pursuit_angle(tx, ty, self._wheelbase)
+        # the understeer for the arc's curvature 2 sin(alpha) / ld = 2 ty / ld^2, at v^2 * kappa
+        raw += self._k_us * v * v * 2.0 * ty / (tx * tx + ty * ty)
+        limited = rate_compensate(self._pid(raw), self._steer, self._threshold)
+        lim = self._max_steer
+        self._steer = lim if limited > lim else -lim if limited < -lim else limited
         return self._steer
 
 
@@ -117,7 +123,8 @@ class PurePursuitVision(PurePursuit):
             return SteeringCommand(None, source=self.name, reason="no vision path")
         moved = obs.speed * max(obs.t - lanes.stamp, 0.0) if lanes.stamp is not None else 0.0
         # the lane pipeline's path: 31 finite points at increasing x, by construction
-        return SteeringCommand(self.steer_for(lanes.path, obs.speed, moved, checked=True), source=self.name)
+        path = lanes.path
+        return SteeringCommand(self._cycle(path, 0, len(path), obs.speed, 1.0, 0.0, moved, 0.0, 0.0), self.name)
 
 
 class PurePursuitGps(PurePursuit):
@@ -136,10 +143,11 @@ class PurePursuitGps(PurePursuit):
         self.client.reset()
 
     def command(self, obs: Observation) -> SteeringCommand:
-        pose, path = self.client.locate(obs)
+        pose, rows, lo = self.client.locate(obs)
         # the map path moved into the vehicle frame with the GNSS position and IMU yaw, point by point
-        steer = self.steer_for(path, pose.v, checked=True, pose=(pose.x, pose.y, pose.yaw), spacing=1.0)
-        return SteeringCommand(steer, source=self.name)
+        yaw = pose.yaw
+        steer = self._cycle(rows, lo, lo + N_WAYPOINTS, pose.v, math.cos(yaw), math.sin(yaw), pose.x, pose.y, 1.0)
+        return SteeringCommand(steer, self.name)
 
 
 @register("pp-vision")

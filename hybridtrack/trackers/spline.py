@@ -20,6 +20,8 @@ from functools import lru_cache
 import numpy as np
 from scipy.interpolate import CubicSpline
 
+from hybridtrack.jit import jit
+
 
 @lru_cache(maxsize=8)
 def _second_derivatives(n: int) -> np.ndarray:
@@ -87,28 +89,23 @@ def resample(points: np.ndarray, step: float = 0.1) -> tuple[np.ndarray, np.ndar
 
 
 def nearest_sample(points: np.ndarray, x: float, y: float, step: float = 0.1,
-                   near: int | None = None) -> tuple[float, float, float]:
+                   near: int | None = None, first: int = 0, n: int | None = None) -> tuple[float, float, float]:
     """(x, y, yaw) of the sample nearest to (x, y) of the ``step`` resampling of evenly spaced
     ``points`` (N, 2): the same sample as ``resample`` and a search over all its samples give.
 
-    ``near``: the index of a point known to be close (only its neighbours are compared).
+    ``near``: the index of a point known to be close (only its neighbours are compared);
+    ``first``, ``n``: the points are points[first : first + n] (a window: no slice is made).
     """
-    n = len(points)
+    n = len(points) - first if n is None else n
     lo, hi = (0, n) if near is None else (max(near - 4, 0), min(near + 5, n))
-    per = max(1, round(math.hypot(*(points[1] - points[0]).tolist()) / step))
-    return _nearest_kernel()(points, _second_derivatives(n), float(x), float(y), per, lo, hi)
+    return _nearest(points, first, _second_derivatives(n), float(x), float(y), float(step), lo, hi)
 
 
-@lru_cache(maxsize=1)
-def _nearest_kernel():
-    """The search compiled on first use (numba is imported only by runs that need it)."""
-    from numba import njit
-
-    return njit(cache=True)(_nearest_loop)
-
-
-def _nearest_loop(points, m_of_p, x, y, per, lo, hi):
+@jit
+def _nearest(rows, first, m_of_p, x, y, step, lo, hi):
+    points = rows[first : first + m_of_p.shape[0]]  # a view inside the kernel costs nothing
     n = points.shape[0]
+    per = max(1, int(round(math.hypot(points[1, 0] - points[0, 0], points[1, 1] - points[0, 1]) / step)))
     j, best = lo, np.inf
     for i in range(lo, hi):  # the nearest map point
         d = (points[i, 0] - x) ** 2 + (points[i, 1] - y) ** 2

@@ -20,7 +20,7 @@ from hybridtrack.errors import ObservationError
 from hybridtrack.maps.scenario import Scenario
 from hybridtrack.trackers.base import Observation, SteeringCommand, register
 from hybridtrack.trackers.geometry import check_path
-from hybridtrack.trackers.localization import GpsPathClient, LocalizationParams
+from hybridtrack.trackers.localization import N_WAYPOINTS, GpsPathClient, LocalizationParams
 from hybridtrack.trackers.spline import is_even, nearest_sample, resample
 from hybridtrack.units import wrap_angle
 from hybridtrack.vehicle.params import VehicleParams
@@ -69,6 +69,7 @@ class StanleyGps:
         self.client = GpsPathClient(scenario.hdmap, vehicle.gnss_x, scenario.utm_zone, localization)
         self.p = params
         self.rate_hz = params.rate_hz
+        self._wheelbase, self._max_steer = vehicle.wheelbase, vehicle.max_steer  # read every cycle
         self.reset()
 
     def reset(self, steer: float = 0.0) -> None:
@@ -79,31 +80,35 @@ class StanleyGps:
     def last_steer(self) -> float:
         return self._steer
 
-    def steer_for(self, path: np.ndarray, x: float, y: float, yaw: float, v: float, even: bool | None = None) -> float:
+    def steer_for(self, path: np.ndarray, x: float, y: float, yaw: float, v: float, even: bool | None = None,
+                  window: tuple[int, int] | None = None) -> float:
         """One cycle on a UTM path for a rear axle at (x, y) with ``yaw`` at speed v.
 
         ``even``: the path's points are evenly spaced, as the HD map's validated waypoints are
-        (then the path is not checked again); None: check the path and its spacing."""
+        (then the path is not checked again); None: check the path and its spacing. ``window``
+        (lo, hi), with ``even``: the path is path[lo:hi]."""
         if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(yaw) and math.isfinite(v)):
             raise ObservationError(f"pose or speed is not finite: {(x, y, yaw, v)}")
         if even is None:
             path = check_path(path)
-        fx = x + self.vehicle.wheelbase * math.cos(yaw)
-        fy = y + self.vehicle.wheelbase * math.sin(yaw)
-        # the map path starts at the rear axle's waypoint: the front axle is about L further on
-        near = round(self.vehicle.wheelbase) if even else None
-        px, py, path_yaw = nearest_on_spline(path, fx, fy, self.p.step, even, near)
+        fx = x + self._wheelbase * math.cos(yaw)
+        fy = y + self._wheelbase * math.sin(yaw)
+        if even:  # the map path starts at the rear axle's waypoint: the front axle is about L further on
+            lo, hi = window or (0, len(path))
+            px, py, path_yaw = nearest_sample(path, fx, fy, self.p.step, round(self._wheelbase), lo, hi - lo)
+        else:
+            px, py, path_yaw = nearest_on_spline(path, fx, fy, self.p.step)
         # e > 0: the front axle is right of the path
         e = -(fx - px) * -math.sin(path_yaw) - (fy - py) * math.cos(path_yaw)
-        psi_e = wrap_angle(path_yaw - yaw)
-        delta = stanley_angle(psi_e, e, v, self.p)
-        lim = self.vehicle.max_steer
-        self._steer = min(max(delta, -lim), lim)
+        delta = stanley_angle(wrap_angle(path_yaw - yaw), e, v, self.p)
+        lim = self._max_steer
+        self._steer = lim if delta > lim else -lim if delta < -lim else delta
         return self._steer
 
     def command(self, obs: Observation) -> SteeringCommand:
-        pose, path = self.client.locate(obs)  # map waypoints: evenly spaced along the route
-        return SteeringCommand(self.steer_for(path, pose.x, pose.y, pose.yaw, pose.v, even=True), source=self.name)
+        pose, rows, lo = self.client.locate(obs)  # map waypoints: evenly spaced along the route
+        steer = self.steer_for(rows, pose.x, pose.y, pose.yaw, pose.v, even=True, window=(lo, lo + N_WAYPOINTS))
+        return SteeringCommand(steer, self.name)
 
 
 @register("stanley-gps")

@@ -37,6 +37,26 @@ def test_projection_gives_signed_lateral_offset():
     assert s[0] == pytest.approx(120.0) and lat[0] == pytest.approx(0.0, abs=1e-9)
 
 
+@pytest.mark.parametrize("name", ["roundabout", "shuttle"])
+def test_projection_is_the_nearest_route_sample_and_the_compiled_loop_is_the_python_one(name):
+    from hybridtrack.maps.hdmap import _project
+
+    hd = load_scenario(name).hdmap
+    r, rng = hd.route, np.random.default_rng(0)
+    for k in range(300):
+        i = int(rng.integers(0, len(r.s)))
+        off = rng.normal(0.0, 2.0)
+        x, y = r.x[i] - off * np.sin(r.yaw[i]), r.y[i] + off * np.cos(r.yaw[i])
+        hint = None if k % 2 else max(float(r.s[i] + rng.normal(0.0, 2.0)), 0.0)
+        p = hd.project(x, y, hint)
+        d2 = (r.x - x) ** 2 + (r.y - y) ** 2
+        if hint is not None:  # the nearest near the hint (the shuttle's route passes itself elsewhere)
+            d2[np.abs(r.s - hint) > 8.0] = np.inf
+        assert d2[p.index] <= d2.min() + 1e-6
+        assert p.yaw == r.yaw[p.index]
+        assert tuple(p) == _project.py(hd._table, x, y, -1.0 if hint is None else hint, 8.0, 0.1)
+
+
 @pytest.mark.parametrize(
     ("name", "station", "expected"),
     [("roundabout", 60.0, True), ("roundabout", 25.0, True), ("roundabout", 5.0, False),

@@ -43,6 +43,21 @@ def test_target_point_is_interpolated_between_the_bracketing_points():
     assert target_point(path, 15.0, shift_x=2.0) == pytest.approx((15.0, 0.0))
 
 
+def test_the_compiled_target_scan_is_the_python_one():
+    from hybridtrack.trackers.geometry import _target
+
+    rng = np.random.default_rng(1)
+    for k in range(300):
+        n = int(rng.integers(2, 35))
+        rows = np.cumsum(rng.normal(0.8, 0.6, (n + 10, 2)), axis=0)
+        lo = int(rng.integers(0, 10))  # the path is a window rows[lo : lo + n] of a longer array
+        args = (float(rng.uniform(0.5, 30.0)), math.cos(k), math.sin(k), float(rng.normal()), float(rng.normal()),
+                int(rng.integers(0, n + 2)) if k % 3 else 0)
+        got = _target(rows, lo, lo + n, *args)
+        assert got == pytest.approx(_target.py(rows, lo, lo + n, *args), abs=1e-12)
+        assert got == pytest.approx(_target(rows[lo : lo + n].copy(), 0, n, *args), abs=1e-12)
+
+
 def test_pure_pursuit_angle_matches_the_circle_through_the_target():
     # a circle of radius R through the origin tangent to x: the target at chord ld
     radius, ld, wheelbase = 20.0, 12.0, 2.7
