@@ -14,9 +14,9 @@ import sys
 
 def cell(rec: dict) -> str:
     if rec["success"]:
-        return f"O {rec['rmse_steer_deg']:.2f}"
+        return f"O {rec['rmse_steer_deg']:.3f}"
     shadow = rec.get("rmse_steer_shadow_deg")
-    return "X" + (f" ({shadow:.2f})" if shadow is not None else "")
+    return "X" + (f" ({shadow:.3f})" if shadow is not None else "")
 
 
 def main(path: str) -> None:

@@ -2,8 +2,8 @@
 
     python tools/handover_variants.py [SEED ...]
 
-Each variant is ``Hybrid`` with other ``HybridParams`` (dwell, blend, bumpless, lane debounce),
-run against the same reference run per scene and seed; two processes. The table in
+Each variant is ``Hybrid`` with other ``HybridParams`` (``hybrid`` without one of its parts at a
+time), run against the same reference run per scene and seed; two processes. The table in
 docs/observer.md comes from ``python tools/handover_variants.py 0``.
 """
 
@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import sys
+from dataclasses import replace
 from multiprocessing import Pool
 
 from hybridtrack.maps.scenario import load_scenario
@@ -19,13 +20,14 @@ from hybridtrack.observer.hybrid import IMPROVED, PAPER, Hybrid, HybridParams
 from hybridtrack.sim import simulate
 from hybridtrack.vehicle import IONIQ_ELECTRIC_2020 as CAR
 
-SCENES = ["junctions", "roundabout", "intersection", "circuit", "shuttle", "straight", "tunnel"]
-VARIANTS = {
+SCENES = ["straight", "slight_curve", "steep_curve", "junctions", "roundabout", "intersection", "tunnel", "circuit",
+          "shuttle"]
+VARIANTS = {  # hybrid and what it is without each of its parts
     "hybrid-paper": PAPER,
-    "0 / 0.1 / no / 0": HybridParams(blend_time=0.1),
-    "0 / 0.05 / no / 0": HybridParams(blend_time=0.05),
-    "0 / 0.1 / yes / 0": HybridParams(blend_time=0.1, bumpless=True),
-    "0.1 / 0.1 / no / 0": HybridParams(dwell=0.1, blend_time=0.1),
+    "blend 0.1 s only": HybridParams(blend_time=0.1),
+    "hybrid without anticipation": replace(IMPROVED, anticipate=0.0),
+    "hybrid without the vision gate": replace(IMPROVED, vision_gate=False),
+    "hybrid without bumpless restart": replace(IMPROVED, bumpless=False),
     "hybrid": IMPROVED,
 }
 
@@ -44,9 +46,30 @@ def job(args):
 
 def main() -> None:
     seeds = [int(a) for a in sys.argv[1:]] or [0]
+    results: dict = {}
     with Pool(2) as pool:
         for scene, seed, out in pool.imap_unordered(job, [(s, k) for s in SCENES for k in seeds]):
             print(scene, seed, json.dumps(out), flush=True)
+            for name, rec in out.items():
+                results.setdefault((name, scene), []).append(rec)
+    # the Markdown table: mean RMSE(steer) [deg] over the seeds (X: a run failed), switches, largest jump
+    print(f"\nRMSE(steer) [deg], mean over seeds {seeds}; switches / largest jump [deg] below\n")
+    print("| variant | " + " | ".join(SCENES) + " |")
+    print("|---|" + "---|" * len(SCENES))
+    for name in VARIANTS:
+        cells = []
+        for scene in SCENES:
+            recs = results[(name, scene)]
+            steer = [r["rmse_steer_deg"] for r in recs if r["success"]]
+            cells.append("X" if len(steer) < len(recs) else f"{sum(steer) / len(steer):.4f}")
+        print(f"| {name} | " + " | ".join(cells) + " |")
+    for name in VARIANTS:
+        cells = []
+        for scene in SCENES:
+            recs = results[(name, scene)]
+            jumps = [r["max_switch_jump_deg"] for r in recs if r["max_switch_jump_deg"] is not None]
+            cells.append(f"{max(r['switches'] for r in recs)} / " + (f"{max(jumps):.2f}" if jumps else "-"))
+        print(f"| {name} | " + " | ".join(cells) + " |")
 
 
 if __name__ == "__main__":

@@ -1,12 +1,15 @@
 """Repeatable tuning of the three trackers' defaults (SPEC section 6, issue 4).
 
 Starts from the authors' values and searches a small grid in the simulator (seed 0, the
-paper's seven scenes). A candidate is admissible when it reproduces the paper's behaviour:
+paper's seven scenes, and for ``pp-vision`` also the circuit: the high-speed scene, where the
+hybrids drive on it at 80-100 km/h and a slow filter makes the car weave). A candidate is
+admissible when it reproduces the paper's behaviour:
 
 - the Success column of Tables 4 and 5 for that tracker (all normal scenes and the junctions
   succeed; pp-gps and stanley-gps hold the intersection; only stanley-gps holds the roundabout;
   only pp-vision passes the tunnel);
 - Pure pursuit's steering settles near 0 on the straight within 4 s (|delta| < 0.2 deg after);
+- ``pp-vision`` holds the circuit;
 - Stanley keeps oscillating on the straight (paper Fig. 11: within +-10 deg of steering wheel),
   here a steering-wheel standard deviation between 2 and 10 deg after 4 s.
 
@@ -34,6 +37,7 @@ from hybridtrack.trackers import stanley as st
 from hybridtrack.vehicle import IONIQ_ELECTRIC_2020 as CAR
 
 SCENES = ("straight", "slight_curve", "steep_curve", "junctions", "roundabout", "intersection", "tunnel")
+EXTRA_SCENES = {"pp-vision": ("circuit",)}
 PAPER_SUCCESS = {  # paper Tables 4 and 5
     "pp-vision": {"roundabout": False, "intersection": False, "tunnel": True},
     "pp-gps": {"roundabout": False, "intersection": True, "tunnel": False},
@@ -45,7 +49,7 @@ AUTHORS = {
     "stanley-gps": {"k": 0.4, "ks": 0.03, "k1": 0.35, "k2": 0.35},
 }
 GRID = {
-    "pp-vision": [{"kp": kp} for kp in (0.95, 2.0, 3.0, 5.0)],
+    "pp-vision": [{"kp": kp} for kp in (0.95, 2.0, 3.0, 5.0, 8.0)],
     "pp-gps": [{"kp": kp} for kp in (1.5, 2.7, 5.0)],
     "stanley-gps": [{"k1": k1, "k2": k2, "k": k} for k1 in (0.35, 1.0) for k2 in (0.35, 1.0) for k in (0.4, 1.5)],
 }
@@ -73,7 +77,7 @@ def evaluate(args) -> dict:
     out = {"tracker": name, "params": change, "scenes": {}}
     steer_rmse = []
     admissible = True
-    for scene in SCENES:
+    for scene in SCENES + EXTRA_SCENES.get(name, ()):
         sc = load_scenario(scene)
         ref = _reference(scene, sc)
         run = simulate(sc, make(name, change, sc), 0)

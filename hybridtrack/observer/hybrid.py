@@ -16,12 +16,16 @@ minimal-risk stop) takes over in the simulator.
 - ``hybrid-paper``: Table 3 exactly, instant switch.
 - ``hybrid``: the same table, with a minimum dwell time against chattering, and a bumpless
   handover: the incoming tracker's filter starts from the current steering and its command is
-  blended in over ``blend_time``.
+  blended in over ``blend_time``. Beyond that: a hand-over the map announces (the complex flag
+  changes ahead) is blended in over the ``anticipate`` seconds before the station of the change,
+  so the incoming tracker is fully in control where the paper's switch happens; and while GPS
+  could take over, pp-vision steers on the last vision path that passed equation 7 instead of an
+  outlier frame (debounced, so control stays with it).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from hybridtrack.errors import HybridtrackError
 from hybridtrack.maps.scenario import Scenario
@@ -39,10 +43,12 @@ class HybridParams:
     blend_time: float = 0.0  # [s] cross-fade from the outgoing to the incoming command
     bumpless: bool = False  # start the incoming tracker's filter at the current steering
     lane_debounce: float = 0.0  # [s] a vision path must stay unreliable this long to count as unreliable
+    anticipate: float = 0.0  # [s] a hand-over the map announces is blended in over this time before it
+    vision_gate: bool = False  # pp-vision steers only on vision paths that pass equation 7 (else it holds)
 
 
 PAPER = HybridParams()
-IMPROVED = HybridParams(dwell=0.3, blend_time=0.1, bumpless=True, lane_debounce=0.1)
+IMPROVED = HybridParams(dwell=0.3, blend_time=0.1, bumpless=True, lane_debounce=0.1, anticipate=0.5, vision_gate=True)
 
 
 def select(gps_ok: bool, complex_road: bool, lanes_ok: bool) -> str:
@@ -80,20 +86,28 @@ class Hybrid:
         self._next_run = dict.fromkeys(self.trackers, -1e9)
         self._steer = steer
         self._lane_bad_since: float | None = None
+        self._good_lanes = None
         self.switches: list[dict] = []
 
     @property
     def last_steer(self) -> float:
         return self._steer
 
-    def _run_all(self, obs: Observation) -> None:
-        """Every tracker computes its command at its own rate from the same observation."""
+    def _run_all(self, obs: Observation, gps_ok: bool) -> None:
+        """Every tracker computes its command at its own rate from the same observation (with
+        ``vision_gate`` and GPS to fall back on, pp-vision keeps the last reliable vision path)."""
+        vision_obs = obs
+        if self.p.vision_gate:
+            if lane_reliable(obs.lanes):
+                self._good_lanes = obs.lanes
+            elif gps_ok and self._good_lanes is not None:  # the last reliable path, moved with the odometry
+                vision_obs = replace(obs, lanes=self._good_lanes)
         for name, trk in self.trackers.items():
             if obs.t + 1e-9 < self._next_run[name]:
                 continue
             self._next_run[name] = obs.t + 1.0 / trk.rate_hz - 1e-6
             try:
-                self._last[name] = trk.command(obs)
+                self._last[name] = trk.command(vision_obs if name == "pp-vision" else obs)
             except HybridtrackError as exc:
                 self._last[name] = SteeringCommand(None, source=name, reason=str(exc))
 
@@ -102,14 +116,16 @@ class Hybrid:
         return self.hdmap.is_complex(s) if s is not None else False
 
     def command(self, obs: Observation) -> SteeringCommand:
-        self._run_all(obs)
         gps_ok = gps_reliable(obs.gnss, obs.t)
+        self._run_all(obs, gps_ok)
         lanes_ok = self._lanes_ok(obs)
         complex_road = self._road_is_complex()
         wanted = select(gps_ok, complex_road, lanes_ok)
         why = f"gps={int(gps_ok)} map={int(complex_road)} lane={int(lanes_ok)}"
         if wanted != self.active and self.active is not None and obs.t - self._since < self.p.dwell:
-            wanted = self.active  # dwell: no switch yet
+            held = self._last.get(self.active)
+            if held is not None and held.steer is not None:
+                wanted = self.active  # dwell: no switch yet (unless the tracker in control has no command)
         if wanted != self.active:
             if self.p.bumpless and self.active is not None:
                 self.trackers[wanted].reset(self._steer)
@@ -125,6 +141,8 @@ class Hybrid:
             reason = "degraded: GPS unreliable and no vision path" if not gps_ok else (cmd.reason if cmd else "")
             return SteeringCommand(None, source=wanted, reason=reason)
         steer = cmd.steer
+        if self.p.anticipate > 0.0:
+            steer = self._anticipated(steer, wanted, gps_ok, complex_road, lanes_ok, obs.speed)
         if self._blend_from is not None:
             a = min((obs.t - self._blend_start) / self.p.blend_time, 1.0)
             steer = (1.0 - a) * self._blend_from + a * steer
@@ -132,6 +150,23 @@ class Hybrid:
                 self._blend_from = None
         self._steer = steer
         return SteeringCommand(steer, source=wanted, reason=why)
+
+    def _anticipated(self, steer: float, wanted: str, gps_ok: bool, complex_road: bool, lanes_ok: bool,
+                     v: float) -> float:
+        """Blend in the tracker the map will call for: where the complex flag changes less than
+        ``anticipate`` seconds ahead, its weight grows from 0 to 1 at the station of the change."""
+        s = self.trackers["pp-gps"].client.s
+        horizon = max(v, 0.0) * self.p.anticipate
+        if s is None or not gps_ok or horizon <= 0.0:
+            return steer
+        d = self.hdmap.distance_to_complex_change(s, horizon)
+        if d is None:
+            return steer
+        coming = self._last.get(select(gps_ok, not complex_road, lanes_ok))
+        if coming is None or coming.steer is None or coming.source == wanted:
+            return steer
+        a = 1.0 - d / horizon
+        return (1.0 - a) * steer + a * coming.steer
 
     def _lanes_ok(self, obs: Observation) -> bool:
         """Equation 7, with a short debounce while a vision path still exists: one outlier frame

@@ -40,7 +40,7 @@ class PurePursuitParams:
 
 # Tuned defaults (tools/tune_trackers.py; docs/trackers.md says why). The authors' starting
 # values were vision 0.95 / 0.01 / 0.03 at 20 Hz and GPS 2.7 / 0.13 / 0.03 at 10 Hz.
-PP_VISION = PurePursuitParams(rate_hz=20.0, kp=3.0, ki=0.01, kd=0.03)
+PP_VISION = PurePursuitParams(rate_hz=20.0, kp=8.0, ki=0.01, kd=0.03)
 PP_GPS = PurePursuitParams(rate_hz=10.0, kp=1.5, ki=0.13, kd=0.03)
 
 

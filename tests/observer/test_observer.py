@@ -82,3 +82,58 @@ def test_hybrid_debounces_one_unreliable_frame_but_not_a_missing_path():
     assert not h._lanes_ok(obs(0.30, path=False))  # no path: at once
     paper = Hybrid("hybrid-paper", CAR, sc, PAPER)
     assert not paper._lanes_ok(obs(0.0, reliable=0))  # Table 3 exactly: no debounce
+
+
+def test_hybrid_blends_in_the_tracker_the_map_announces_before_the_switch():
+    import numpy as np
+
+    from hybridtrack.maps.scenario import load_scenario
+    from hybridtrack.observer.hybrid import IMPROVED, Hybrid
+    from hybridtrack.trackers.base import SteeringCommand
+    from hybridtrack.vehicle import IONIQ_ELECTRIC_2020 as CAR
+
+    sc = load_scenario("roundabout")
+    start = float(np.argmax(sc.hdmap._complex)) * 0.1  # where the complex flag comes on
+    assert sc.hdmap.distance_to_complex_change(start - 2.0, 4.0) == pytest.approx(2.0, abs=1e-9)
+    assert sc.hdmap.distance_to_complex_change(start - 5.0, 4.0) is None
+    h = Hybrid("hybrid", CAR, sc, IMPROVED)  # anticipates 0.5 s: 4 m at 8 m/s
+    h._last = {name: SteeringCommand(steer, source=name)
+               for name, steer in (("pp-vision", 0.1), ("pp-gps", 0.0), ("stanley-gps", 0.3))}
+    h.trackers["pp-gps"].client.s = start - 2.0
+    assert h._anticipated(0.1, "pp-vision", True, False, True, 8.0) == pytest.approx(0.2)  # halfway
+    assert h._anticipated(0.1, "pp-vision", False, False, True, 8.0) == 0.1  # no GPS: no map switch coming
+    h.trackers["pp-gps"].client.s = start - 5.0
+    assert h._anticipated(0.1, "pp-vision", True, False, True, 8.0) == 0.1  # still beyond the horizon
+
+
+def test_hybrid_steers_pp_vision_on_the_last_reliable_path_while_gps_can_take_over():
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from hybridtrack.maps.scenario import load_scenario
+    from hybridtrack.observer.hybrid import IMPROVED, PAPER, Hybrid
+    from hybridtrack.trackers.base import Observation, SteeringCommand
+    from hybridtrack.vehicle import IONIQ_ELECTRIC_2020 as CAR
+
+    seen = []
+
+    class Probe:
+        rate_hz = 20.0
+
+        def command(self, obs):
+            seen.append(obs.lanes)
+            return SteeringCommand(0.0, source="pp-vision")
+
+    good = SimpleNamespace(path=np.zeros((31, 2)), lane_reliability=1)
+    bad = SimpleNamespace(path=np.ones((31, 2)), lane_reliability=0)
+    sc = load_scenario("straight")
+    for params, expected in ((IMPROVED, [good, good, bad]), (PAPER, [good, bad, bad])):
+        h = Hybrid("h", CAR, sc, params)
+        h.trackers = {"pp-vision": Probe()}
+        h._next_run = {"pp-vision": -1e9}
+        seen.clear()
+        h._run_all(Observation(t=0.0, speed=5.0, lanes=good), gps_ok=True)
+        h._run_all(Observation(t=0.05, speed=5.0, lanes=bad), gps_ok=True)  # an outlier: the last good path
+        h._run_all(Observation(t=0.10, speed=5.0, lanes=bad), gps_ok=False)  # no GPS to fall back on: as it is
+        assert seen == expected
