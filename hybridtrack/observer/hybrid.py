@@ -44,7 +44,7 @@ class HybridParams:
     bumpless: bool = False  # start the incoming tracker's filter at the current steering
     lane_debounce: float = 0.0  # [s] a vision path must stay unreliable this long to count as unreliable
     anticipate: float = 0.0  # [s] a hand-over the map announces is blended in over this time before it
-    vision_gate: bool = False  # pp-vision steers only on vision paths that pass equation 7 (else it holds)
+    vision_gate: bool = False  # with GPS reliable, pp-vision steers on the last vision path that passed eq. 7
 
 
 PAPER = HybridParams()
