@@ -230,23 +230,19 @@ class HDMap:
 def _project(table, x, y, s_hint, window, spacing):
     """(s, lateral, index, yaw) of the route sample nearest to (x, y); ``s_hint`` < 0: no hint."""
     last = table.shape[0] - 1
+    lo, hi = 0, last + 1  # without a hint: the whole route
     if s_hint >= 0.0:
-        i = min(max(int(round(s_hint / spacing)), 0), last)
+        c = min(max(int(round(s_hint / spacing)), 0), last)
+        i, settled = c, False
         for _ in range(4):  # follow the route: a step of the along-track offset at a time
-            dx, dy = x - table[i, 0], y - table[i, 1]
-            along = dx * table[i, 2] + dy * table[i, 3]
+            along = (x - table[i, 0]) * table[i, 2] + (y - table[i, 1]) * table[i, 3]
             j = min(max(i + int(round(along / spacing)), 0), last)
-            if j == i:
-                lateral = -dx * table[i, 3] + dy * table[i, 2]
-                if abs(lateral) <= 10.0:  # else far from the route: the window search decides
-                    return min(max(table[i, 4] + along, 0.0), table[last, 4]), lateral, i, table[i, 5]
+            if j == i:  # settled, unless far from the route: then the window search decides
+                settled = abs(-(x - table[i, 0]) * table[i, 3] + (y - table[i, 1]) * table[i, 2]) <= 10.0
                 break
             i = j
-        c = min(max(int(round(s_hint / spacing)), 0), last)
         k = int(window / spacing)
-        lo, hi = max(0, c - k), min(last + 1, c + k + 1)
-    else:
-        lo, hi = 0, last + 1
+        lo, hi = (i, i + 1) if settled else (max(0, c - k), min(last + 1, c + k + 1))
     i, best = lo, np.inf
     for q in range(lo, hi):
         d = (table[q, 0] - x) ** 2 + (table[q, 1] - y) ** 2

@@ -39,7 +39,9 @@ def check_motion(obs: Observation) -> None:
 
 
 def gnss_pose(obs: Observation, lever_x: float, utm_zone: int, params: LocalizationParams) -> Pose:
-    """The rear-axle pose now from the latest fix and IMU sample (one function: it runs every cycle)."""
+    """The rear-axle pose now from the latest fix and IMU sample. It runs every cycle of both GPS
+    trackers, so ``check_motion``, ``fix_to_utm``'s shortcut and ``antenna_to_rear_axle`` are
+    written out here (their calls cost 1-2 us inside the loop, where the budget is 30 us)."""
     v, fix, imu = obs.speed, obs.gnss, obs.imu
     if not math.isfinite(v):
         raise ObservationError(f"speed is not finite: {v}")

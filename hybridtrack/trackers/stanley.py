@@ -43,20 +43,14 @@ def stanley_angle(psi_e: float, e: float, v: float, p: StanleyParams) -> float:
     return p.k1 * psi_e + p.k2 * math.atan(p.k * e / (p.ks + max(v, 0.0)))
 
 
-def nearest_on_spline(points: np.ndarray, x: float, y: float, step: float = 0.1, even: bool | None = None,
-                      near: int | None = None):
-    """(x, y, yaw) of the sample of the 0.1 m cubic-spline resampling of ``points`` nearest to (x, y).
-
-    ``even``: the points are evenly spaced (the HD map's are); None checks. ``near``: the index
-    of a point known to be close (the search then looks at its neighbours only).
-    """
-    if even is None:
-        even = is_even(points)
-    if not even:  # uneven points: the general spline over all samples
-        samples, yaw = resample(points, step)
-        i = int(np.argmin((samples[:, 0] - x) ** 2 + (samples[:, 1] - y) ** 2))
-        return float(samples[i, 0]), float(samples[i, 1]), float(yaw[i])
-    return nearest_sample(points, x, y, step, near)
+def nearest_on_spline(points: np.ndarray, x: float, y: float, step: float = 0.1):
+    """(x, y, yaw) of the sample of the 0.1 m cubic-spline resampling of ``points`` nearest to (x, y)
+    (evenly spaced points, as the HD map's: ``spline.nearest_sample``; others: the general spline)."""
+    if is_even(points):
+        return nearest_sample(points, x, y, step)
+    samples, yaw = resample(points, step)
+    i = int(np.argmin((samples[:, 0] - x) ** 2 + (samples[:, 1] - y) ** 2))
+    return float(samples[i, 0]), float(samples[i, 1]), float(yaw[i])
 
 
 class StanleyGps:

@@ -71,6 +71,19 @@ def test_gps_trackers_refuse_bad_observations(kw, match):
             make_tracker(name, CAR, SC).command(_obs(**kw))
 
 
+def test_gnss_pose_is_the_lever_arm_removed_and_the_fix_carried_forward():
+    from hybridtrack.sensors.gnss import antenna_to_rear_axle, fix_to_utm
+    from hybridtrack.trackers.localization import LocalizationParams, gnss_pose
+
+    for age, yaw in ((0.0, 0.3), (0.08, -2.0)):
+        obs = _obs(speed=10.0, yaw=yaw, fix_age=age)
+        x, y = antenna_to_rear_axle(*fix_to_utm(obs.gnss, SC.utm_zone), yaw, CAR.gnss_x)
+        pose = gnss_pose(obs, CAR.gnss_x, SC.utm_zone, LocalizationParams())
+        assert (pose.x, pose.y) == pytest.approx((x + 10.0 * age * math.cos(yaw), y + 10.0 * age * math.sin(yaw)),
+                                                  abs=1e-9)
+        assert (pose.yaw, pose.v) == (yaw, 10.0)
+
+
 def test_vision_tracker_needs_a_fresh_path():
     from hybridtrack.lanes.pipeline import LaneResult
 
