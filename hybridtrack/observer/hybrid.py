@@ -170,9 +170,11 @@ class Hybrid:
 
     def _lanes_ok(self, obs: Observation) -> bool:
         """Equation 7, with a short debounce while a vision path still exists: one outlier frame
-        (a spurious line fit) does not hand control away; a missing path does at once."""
+        (a spurious line fit) does not hand control away; a missing path does at once, and so
+        does an outlier before the vision gate has a reliable path to steer on instead."""
         ok = lane_reliable(obs.lanes)
-        if ok or self.p.lane_debounce <= 0.0 or obs.lanes is None or obs.lanes.path is None:
+        no_fallback = self.p.vision_gate and self._good_lanes is None  # the gate has no reliable path yet
+        if ok or self.p.lane_debounce <= 0.0 or obs.lanes is None or obs.lanes.path is None or no_fallback:
             self._lane_bad_since = None
             return ok
         if self._lane_bad_since is None:

@@ -59,7 +59,7 @@ def test_hybrid_trackers_hand_over_on_the_roundabout_and_in_the_tunnel(name):
     assert {tn.active_names[i] for i in set(tn.active[inside]) if i >= 0} == {"pp-vision"}
 
 
-def test_hybrid_debounces_one_unreliable_frame_but_not_a_missing_path():
+def test_hybrid_debounces_one_unreliable_frame_but_not_a_missing_path_nor_a_start_without_a_good_one():
     from types import SimpleNamespace
 
     import numpy as np
@@ -74,6 +74,8 @@ def test_hybrid_debounces_one_unreliable_frame_but_not_a_missing_path():
 
     sc = load_scenario("straight")
     h = Hybrid("hybrid", CAR, sc, IMPROVED)
+    assert not h._lanes_ok(obs(0.0, reliable=0))  # no reliable path seen yet: nothing to steer on, Table 3
+    h._good_lanes = obs(0.0).lanes  # what the vision gate keeps (_run_all)
     assert h._lanes_ok(obs(0.0))
     assert h._lanes_ok(obs(0.05, reliable=0))  # an outlier frame: still reliable
     assert h._lanes_ok(obs(0.10))
