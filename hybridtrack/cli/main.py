@@ -72,8 +72,9 @@ def bench(
     workers: Annotated[int, typer.Option(help="processes (default: both cores)")] = 2,
 ) -> None:
     """The paper's benchmark: every tracker on every scenario, in the paper's table layout."""
-    from hybridtrack.cli.tables import comfort_table, paper_table, seeds_table
+    from hybridtrack.cli.tables import comfort_table, comparison_table, paper_table, seeds_table
     from hybridtrack.maps.scenario import builtin_names
+    from hybridtrack.metrics.compare import compare
     from hybridtrack.sim.runner import run_bench
     from hybridtrack.trackers.base import tracker_names
 
@@ -99,10 +100,15 @@ def bench(
         console.print(comfort_table(records, title="Comfort and switching"))
     else:
         console.print(seeds_table(records, title=f"{seeds} seeds from {seed}: success rate, mean +- std"))
+    result: dict = {"runs": records}
+    if "hybrid" in trackers_ and "hybrid-paper" in trackers_:
+        result["comparison"] = compare(records, "hybrid", "hybrid-paper")
+        console.print(comparison_table(result["comparison"], title="hybrid against hybrid-paper, run by run "
+                                       "(difference: mean +- standard error over the seeds)"))
     failed = [r for r in records if not r["success"]]
     for r in failed:
         console.print(f"[red]{r['scenario']} / {r['tracker']}:[/red] {r['failure_reason']}")
-    _write_json(json_path, {"runs": records})
+    _write_json(json_path, result)
     if plots is not None:
         console.print(f"plots written to {plots}/")
 

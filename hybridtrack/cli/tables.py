@@ -114,6 +114,29 @@ def seeds_table(records: list[dict], title: str = "") -> Table:
         cells = [f"{sum(bool(r['success']) for r in recs)}/{len(recs)}"]
         for k in SEED_COLUMNS:
             vals = np.array([r[k] for r in recs if r.get(k) is not None], dtype=float)
-            cells.append("-" if not len(vals) else f"{vals.mean():.3f} +- {vals.std():.3f}")
+            d = 4 if k == "rmse_steer_deg" else 3  # the hybrids differ at the 0.001 deg level
+            cells.append("-" if not len(vals) else f"{vals.mean():.{d}f} +- {vals.std():.{d}f}")
         rows.append((scene, tracker, cells))
     return _by_scene([("success", "right"), *((k, "right") for k in SEED_COLUMNS)], rows, title)
+
+
+def comparison_table(rows: list[dict], title: str = "") -> Table:
+    """``metrics.compare`` as a table: per scene, the tracker against the baseline (paired runs)."""
+    if not rows:
+        return Table(title=title or None)
+    t, b = rows[0]["tracker"], rows[0]["baseline"]
+    table = Table(title=title or None, caption=f"each pair of columns: {t} / {b}; steer = RMSE(steer), "
+                  f"difference = {t} - {b}, jump = largest steering jump at a switch")
+    for text in ("Scene", "runs", "success", "steer [deg]", "", "difference [deg]", "no worse in", "jump [deg]", "",
+                 "switches"):
+        table.add_column(escape(text), justify="left" if text == "Scene" else "right")
+    for r in rows:
+        n = len(r["seeds"])
+        diff = fmt(r["rmse_steer_diff_deg"], 4)
+        if r["rmse_steer_diff_se_deg"] is not None:
+            diff += f" +- {r['rmse_steer_diff_se_deg']:.4f}"
+        table.add_row(r["scenario"], str(n), f"{r['success']}/{n}  {r['baseline_success']}/{n}",
+                      fmt(r["rmse_steer_deg"], 4), fmt(r["baseline_rmse_steer_deg"], 4), diff,
+                      f"{r['steer_no_worse_runs']}/{r['paired_runs']}", fmt(r["max_switch_jump_deg"], 3),
+                      fmt(r["baseline_max_switch_jump_deg"], 3), f"{r['switches']}  {r['baseline_switches']}")
+    return table

@@ -133,3 +133,15 @@ def test_lanes_render_eval_and_process_a_camera_image(tmp_path):
     assert json.loads(lanes.read_text())["lane_reliability"] in (0, 1)
     bad = run_cli("lanes", "eval", "--model", str(tmp_path / "none.onnx"), check=False)
     assert bad.returncode == 2 and "no such file" in bad.stderr and "Traceback" not in bad.stderr
+
+
+def test_bench_compares_hybrid_with_hybrid_paper(tmp_path):
+    out = tmp_path / "cmp.json"
+    proc = run_cli("bench", "--scenario", "junctions", "--tracker", "hybrid", "--tracker", "hybrid-paper",
+                   "--json", str(out))
+    assert "hybrid against hybrid-paper" in proc.stdout
+    result = json.loads(out.read_text())
+    (row,) = result["comparison"]
+    runs = {r["tracker"]: r for r in result["runs"]}
+    assert row["scenario"] == "junctions" and row["seeds"] == [0]
+    assert row["rmse_steer_diff_deg"] == runs["hybrid"]["rmse_steer_deg"] - runs["hybrid-paper"]["rmse_steer_deg"]
