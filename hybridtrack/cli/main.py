@@ -67,7 +67,8 @@ def bench(
     seed: Annotated[int, typer.Option(help="seed of every noise source")] = 0,
     seeds: Annotated[int, typer.Option(help="repeat every run over seeds seed .. seed + N - 1")] = 1,
     perception: Annotated[str, typer.Option(help="oracle | enet")] = "oracle",
-    json_path: Annotated[Path | None, typer.Option("--json", help='write {"runs": [...]} here')] = None,
+    json_path: Annotated[Path | None, typer.Option(
+        "--json", help='write {"runs": [...]} here (and "comparison" when both hybrids run)')] = None,
     plots: Annotated[Path | None, typer.Option(help="write one PNG per scenario into this folder")] = None,
     workers: Annotated[int, typer.Option(help="processes (default: both cores)")] = 2,
 ) -> None:
