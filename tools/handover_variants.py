@@ -3,8 +3,9 @@
     python tools/handover_variants.py [SEED ...]
 
 Each variant is ``Hybrid`` with other ``HybridParams`` (``hybrid`` without one of its parts at a
-time), run against the same reference run per scene and seed; two processes. The tables in
-docs/observer.md come from ``python tools/handover_variants.py 0`` and ``... 0 1 2 3 4 5``.
+time), run against the same reference run per scene and seed; two processes. The ablation tables
+in docs/observer.md come from ``python tools/handover_variants.py 0``; the comparison over seeds
+is the bench's (``hybridtrack bench --tracker hybrid --tracker hybrid-paper --seeds 10``).
 """
 
 from __future__ import annotations

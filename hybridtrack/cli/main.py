@@ -137,14 +137,10 @@ def lanes_process(
     from hybridtrack.vehicle.params import IONIQ_ELECTRIC_2020
 
     if enet:
-        import cv2
-
         from hybridtrack.perception.culane import read_image
         from hybridtrack.perception.segmenter import EnetSegmenter
-        from hybridtrack.sensors.camera import IMAGE_HEIGHT, IMAGE_WIDTH
 
-        small, _ = EnetSegmenter(model).segment(read_image(image))
-        labels = cv2.resize(small, (IMAGE_WIDTH, IMAGE_HEIGHT), interpolation=cv2.INTER_NEAREST)
+        labels = EnetSegmenter(model).lane_labels(read_image(image))
     else:
         labels = read_label_png(image)
     proc = LaneProcessor(CameraModel.from_vehicle(IONIQ_ELECTRIC_2020))

@@ -389,10 +389,15 @@ def paper_lane_reliability_px(lpts_u: float, road_width_px: float) -> bool:
     return abs(150.0 - lpts_u) < road_width_px / 5.0
 
 
-def make_frame_pipeline(vehicle, perception: str = "oracle"):
-    """A callable turning a camera ``LaneFrame`` into a ``LaneResult`` (used by the simulator)."""
+def check_perception(perception: str) -> None:
+    """``oracle`` (label images from the map) or ``enet`` (camera images through ENet-SAD)."""
     if perception not in ("oracle", "enet"):
         raise HybridtrackError(f"unknown perception {perception!r}; valid: oracle, enet")
+
+
+def make_frame_pipeline(vehicle, perception: str = "oracle"):
+    """A callable turning a camera ``LaneFrame`` into a ``LaneResult`` (used by the simulator)."""
+    check_perception(perception)
     cam = CameraModel.from_vehicle(vehicle)
     proc = LaneProcessor(cam)
     if perception == "enet":  # RGB frame -> ENet-SAD labels at 1/5 scale -> CULane size -> the pipeline
@@ -401,8 +406,7 @@ def make_frame_pipeline(vehicle, perception: str = "oracle"):
         segmenter = EnetSegmenter()
 
         def run_enet(frame) -> LaneResult:
-            small, _ = segmenter.segment(frame.image)
-            labels = cv2.resize(small, (cam.width, cam.height), interpolation=cv2.INTER_NEAREST)
+            labels = segmenter.lane_labels(frame.image, cam.width, cam.height)
             return proc.process(labels, stamp=frame.stamp, validate=False)
 
         run_enet.processor = proc

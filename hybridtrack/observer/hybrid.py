@@ -93,12 +93,13 @@ class Hybrid:
     def last_steer(self) -> float:
         return self._steer
 
-    def _run_all(self, obs: Observation, gps_ok: bool) -> None:
+    def _run_all(self, obs: Observation, gps_ok: bool, lanes_reliable: bool) -> None:
         """Every tracker computes its command at its own rate from the same observation (with
-        ``vision_gate`` and GPS to fall back on, pp-vision keeps the last reliable vision path)."""
+        ``vision_gate`` and GPS to fall back on, pp-vision keeps the last reliable vision path).
+        ``lanes_reliable``: equation 7 on ``obs.lanes``."""
         vision_obs = obs
         if self.p.vision_gate:
-            if lane_reliable(obs.lanes):
+            if lanes_reliable:
                 self._good_lanes = obs.lanes
             elif gps_ok and self._good_lanes is not None:  # the last reliable path, moved with the odometry
                 vision_obs = replace(obs, lanes=self._good_lanes)
@@ -117,8 +118,9 @@ class Hybrid:
 
     def command(self, obs: Observation) -> SteeringCommand:
         gps_ok = gps_reliable(obs.gnss, obs.t)
-        self._run_all(obs, gps_ok)
-        lanes_ok = self._lanes_ok(obs)
+        eq7 = lane_reliable(obs.lanes)
+        self._run_all(obs, gps_ok, eq7)
+        lanes_ok = self._lanes_ok(obs, eq7)
         complex_road = self._road_is_complex()
         wanted = select(gps_ok, complex_road, lanes_ok)
         why = f"gps={int(gps_ok)} map={int(complex_road)} lane={int(lanes_ok)}"
@@ -168,11 +170,10 @@ class Hybrid:
         a = 1.0 - d / horizon
         return (1.0 - a) * steer + a * coming.steer
 
-    def _lanes_ok(self, obs: Observation) -> bool:
-        """Equation 7, with a short debounce while a vision path still exists: one outlier frame
-        (a spurious line fit) does not hand control away; a missing path does at once, and so
+    def _lanes_ok(self, obs: Observation, ok: bool) -> bool:
+        """Equation 7 (``ok``), with a short debounce while a vision path still exists: one outlier
+        frame (a spurious line fit) does not hand control away; a missing path does at once, and so
         does an outlier before the vision gate has a reliable path to steer on instead."""
-        ok = lane_reliable(obs.lanes)
         no_fallback = self.p.vision_gate and self._good_lanes is None  # the gate has no reliable path yet
         if ok or self.p.lane_debounce <= 0.0 or obs.lanes is None or obs.lanes.path is None or no_fallback:
             self._lane_bad_since = None

@@ -163,24 +163,22 @@ def render_frames(camera: CameraModel, n: int, seed: int, scenes: str = "random"
     ``scenes``: "random" (a new random road every 25 frames: the training set) or "builtin" (the
     nine scenarios in turn: the held-out test set). ``seed`` drives everything.
     """
+    if scenes not in ("random", "builtin"):
+        raise ValueError(f"scenes must be 'random' or 'builtin', got {scenes!r}")
     rng = np.random.default_rng(seed)
     renderer, scenario = None, None
     names = builtin_names()
+    every = 25 if scenes == "random" else 20  # frames per road
     for k in range(n):
-        if scenes == "random" and k % 25 == 0:
-            scenario = random_scenario(rng, f"random-{seed}-{k // 25}")
+        if k % every == 0:
+            scenario = (random_scenario(rng, f"random-{seed}-{k // every}") if scenes == "random"
+                        else load_scenario(names[(k // every) % len(names)]))
             renderer = RoadRenderer(camera, scenario.hdmap, texture_seed=int(rng.integers(1 << 30)))
-        elif scenes == "builtin" and k % 20 == 0:
-            scenario = load_scenario(names[(k // 20) % len(names)])
-            renderer = RoadRenderer(camera, scenario.hdmap, texture_seed=int(rng.integers(1 << 30)))
-        elif scenes not in ("random", "builtin"):
-            raise ValueError(f"scenes must be 'random' or 'builtin', got {scenes!r}")
         m = scenario.hdmap
         s = float(rng.uniform(0.0, max(m.length - RUN_OUT, 1.0)))
-        width = float(m.lane_width[m.index(s)])
-        lateral = float(rng.uniform(-0.2, 0.2) * width)
-        heading = float(rng.normal(0.0, math.radians(2.0)))
         i = m.index(s)
+        lateral = float(rng.uniform(-0.2, 0.2) * float(m.lane_width[i]))
+        heading = float(rng.normal(0.0, math.radians(2.0)))
         r = m.route
         x = float(r.x[i] - lateral * math.sin(r.yaw[i]))
         y = float(r.y[i] + lateral * math.cos(r.yaw[i]))

@@ -10,10 +10,10 @@ of each of the blocks E2, E3, E4 is trained to mimic the next one's.
 The existence branch pools globally (mean over the image) instead of the original flatten + FC
 on a fixed 36 x 100 map, so any input size works. The activation is ReLU by default instead of
 ENet's PReLU: onnxruntime's PRelu kernel (and the layout reorders around it) took about 40 % of
-the inference time on this CPU (32 vs 20 ms a frame, ``python tools/enet_activation_timing.py``); ``activation="prelu"``
-builds the original. Shapes: input (B, 3, H, W) with H, W multiples
-of 8; outputs (B, 5, H, W) logits, (B, 4) existence logits and, with ``attention=True``, the
-three attention maps.
+the inference time on this CPU (32 vs 20 ms a frame, ``python tools/enet_activation_timing.py``);
+``activation="prelu"`` builds the original. Shapes: input (B, 3, H, W) with H, W multiples of 8;
+outputs (B, 5, H, W) logits, (B, 4) existence logits and, with ``attention=True``, the three
+attention maps.
 """
 
 from __future__ import annotations

@@ -15,6 +15,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from hybridtrack.perception.render import ROW_STEP_590
+from hybridtrack.sensors.camera import IMAGE_HEIGHT, IMAGE_WIDTH
 
 LANE_WIDTH_1640 = 30  # [px]
 IOU_THRESHOLD = 0.5
@@ -56,7 +57,7 @@ def match_lanes(pred: list[np.ndarray], gt: list[np.ndarray], height: int, width
     """True positives of one image: one-to-one matches with IoU > 0.5."""
     if not pred or not gt:
         return 0
-    thick = max(1, round(LANE_WIDTH_1640 * width / 1640))
+    thick = max(1, round(LANE_WIDTH_1640 * width / IMAGE_WIDTH))
     pm = [_mask(p, height, width, thick) for p in pred]
     gm = [_mask(g, height, width, thick) for g in gt]
     iou = np.zeros((len(pm), len(gm)))
@@ -73,7 +74,7 @@ def lanes_from_labels(labels: np.ndarray, present: np.ndarray | None = None, min
     the mean column of its pixels every 10 rows (of 590); lanes the existence branch denies
     (``present`` <= 0.5) are dropped."""
     h = labels.shape[0]
-    step = max(1, round(ROW_STEP_590 * h / 590))
+    step = max(1, round(ROW_STEP_590 * h / IMAGE_HEIGHT))
     out = []
     for k in range(1, 5):
         if present is not None and present[k - 1] <= 0.5:

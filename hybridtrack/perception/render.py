@@ -23,7 +23,7 @@ import cv2
 import numpy as np
 
 from hybridtrack.maps.hdmap import HDMap
-from hybridtrack.sensors.camera import IMAGE_HEIGHT, IMAGE_WIDTH, CameraModel, OracleSegmenter
+from hybridtrack.sensors.camera import IMAGE_HEIGHT, IMAGE_WIDTH, CameraModel, LaneFrame, OracleSegmenter
 
 LABEL_WIDTH_1640 = 16  # [px] lane width in CULane's label images
 ROW_STEP_590 = 10  # [px] CULane samples each lane every 10 rows of 590
@@ -323,9 +323,7 @@ class RgbCamera:
         self._looks = {False: dataclasses.replace(day, shadows=0, vehicles=0),
                        True: dataclasses.replace(Look.random(rng, tunnel=True), vehicles=0)}
 
-    def render(self, t: float, x: float, y: float, yaw: float, s: float, lateral: float):
-        from hybridtrack.sensors.camera import LaneFrame
-
+    def render(self, t: float, x: float, y: float, yaw: float, s: float, lateral: float) -> LaneFrame:
         rng = self.rng
         if rng.random() < self.faults.dropout:
             return LaneFrame(stamp=t, labels=None, lines_visible=0)

@@ -16,6 +16,7 @@ import cv2
 import numpy as np
 
 from hybridtrack.errors import HybridtrackError
+from hybridtrack.sensors.camera import IMAGE_HEIGHT, IMAGE_WIDTH
 
 INPUT_WIDTH, INPUT_HEIGHT = 328, 118  # [px] camera image the network sees (1640 x 590 / 5)
 PAD_HEIGHT = 120  # [px] rows after padding to a multiple of 8
@@ -92,3 +93,9 @@ class EnetSegmenter:
     def segment(self, image: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(labels (118, 328) uint8, lane probabilities (4,))."""
         return decode(*self.run(image))
+
+    def lane_labels(self, image: np.ndarray, width: int = IMAGE_WIDTH, height: int = IMAGE_HEIGHT) -> np.ndarray:
+        """The label image the lane pipeline reads: ``segment``'s labels scaled (nearest) to CULane's
+        1640 x 590 (the same lens and mount, so the scaling is exact)."""
+        labels, _ = self.segment(image)
+        return cv2.resize(labels, (width, height), interpolation=cv2.INTER_NEAREST)

@@ -88,9 +88,10 @@ def train(config: TrainConfig, out_dir: str | Path, resume: bool = False,
         for g in opt.param_groups:
             g["lr"] = config.lr * (1.0 - step / config.steps) ** 0.9
         rng = np.random.default_rng([config.seed, step])
-        torch.manual_seed(config.seed * 1_000_003 + step)
+        step_seed = config.seed * 1_000_003 + step  # dropout and augmentation of this step
+        torch.manual_seed(step_seed)
         idx = rng.integers(0, len(images), config.batch)
-        x, y, p = _batch(images, labels, present, idx, augment, config.seed * 1_000_003 + step)
+        x, y, p = _batch(images, labels, present, idx, augment, step_seed)
         use_sad = step >= config.sad_start
         if use_sad:
             seg, exist, maps = model(x, attention=True)

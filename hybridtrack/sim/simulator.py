@@ -18,7 +18,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from hybridtrack.errors import HybridtrackError
-from hybridtrack.lanes.pipeline import make_frame_pipeline
+from hybridtrack.lanes.pipeline import check_perception, make_frame_pipeline
 from hybridtrack.maps.scenario import Scenario, load_scenario
 from hybridtrack.perception.render import RgbCamera
 from hybridtrack.sensors.camera import CameraFaults, CameraModel, OracleSegmenter
@@ -69,8 +69,7 @@ def simulate(scenario: Scenario | str, tracker: str | Tracker, seed: int = 0, *,
     """
     cfg = config or SimConfig()
     sc = load_scenario(scenario) if isinstance(scenario, str) else scenario
-    if perception not in ("oracle", "enet"):
-        raise HybridtrackError(f"unknown perception {perception!r}; valid: oracle, enet")
+    check_perception(perception)  # before anything is built, with or without a camera
     driver = make_tracker(tracker, vehicle, sc) if isinstance(tracker, str) else tracker
     shadow_trackers = [make_tracker(n, vehicle, sc) for n in (shadows or [])]
     everyone = [driver, *shadow_trackers]

@@ -66,24 +66,28 @@ def test_hybrid_debounces_one_unreliable_frame_but_not_a_missing_path_nor_a_star
 
     from hybridtrack.maps.scenario import load_scenario
     from hybridtrack.observer.hybrid import IMPROVED, PAPER, Hybrid
+    from hybridtrack.observer.reliability import lane_reliable
     from hybridtrack.vehicle import IONIQ_ELECTRIC_2020 as CAR
 
     def obs(t, path=True, reliable=1):
         return SimpleNamespace(t=t, lanes=SimpleNamespace(path=np.zeros((31, 2)) if path else None,
                                                           lane_reliability=reliable))
 
+    def lanes_ok(hybrid, o):
+        return hybrid._lanes_ok(o, lane_reliable(o.lanes))
+
     sc = load_scenario("straight")
     h = Hybrid("hybrid", CAR, sc, IMPROVED)
-    assert not h._lanes_ok(obs(0.0, reliable=0))  # no reliable path seen yet: nothing to steer on, Table 3
+    assert not lanes_ok(h, obs(0.0, reliable=0))  # no reliable path seen yet: nothing to steer on, Table 3
     h._good_lanes = obs(0.0).lanes  # what the vision gate keeps (_run_all)
-    assert h._lanes_ok(obs(0.0))
-    assert h._lanes_ok(obs(0.05, reliable=0))  # an outlier frame: still reliable
-    assert h._lanes_ok(obs(0.10))
-    assert h._lanes_ok(obs(0.15, reliable=0))
-    assert not h._lanes_ok(obs(0.25, reliable=0))  # unreliable for 0.1 s: now it counts
-    assert not h._lanes_ok(obs(0.30, path=False))  # no path: at once
+    assert lanes_ok(h, obs(0.0))
+    assert lanes_ok(h, obs(0.05, reliable=0))  # an outlier frame: still reliable
+    assert lanes_ok(h, obs(0.10))
+    assert lanes_ok(h, obs(0.15, reliable=0))
+    assert not lanes_ok(h, obs(0.25, reliable=0))  # unreliable for 0.1 s: now it counts
+    assert not lanes_ok(h, obs(0.30, path=False))  # no path: at once
     paper = Hybrid("hybrid-paper", CAR, sc, PAPER)
-    assert not paper._lanes_ok(obs(0.0, reliable=0))  # Table 3 exactly: no debounce
+    assert not lanes_ok(paper, obs(0.0, reliable=0))  # Table 3 exactly: no debounce
 
 
 def test_hybrid_blends_in_the_tracker_the_map_announces_before_the_switch():
@@ -135,7 +139,7 @@ def test_hybrid_steers_pp_vision_on_the_last_reliable_path_while_gps_can_take_ov
         h.trackers = {"pp-vision": Probe()}
         h._next_run = {"pp-vision": -1e9}
         seen.clear()
-        h._run_all(Observation(t=0.0, speed=5.0, lanes=good), gps_ok=True)
-        h._run_all(Observation(t=0.05, speed=5.0, lanes=bad), gps_ok=True)  # an outlier: the last good path
-        h._run_all(Observation(t=0.10, speed=5.0, lanes=bad), gps_ok=False)  # no GPS to fall back on: as it is
+        h._run_all(Observation(t=0.0, speed=5.0, lanes=good), True, True)
+        h._run_all(Observation(t=0.05, speed=5.0, lanes=bad), True, False)  # an outlier: the last good path
+        h._run_all(Observation(t=0.10, speed=5.0, lanes=bad), False, False)  # no GPS to fall back on: as it is
         assert seen == expected
