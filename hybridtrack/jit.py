@@ -1,7 +1,9 @@
 """Per-cycle loops compiled with numba on first use.
 
-A few loops run every control cycle over a handful of points (the map projection, Pure
-pursuit's target search, Stanley's nearest sample); in Python each costs microseconds, and a
+A few loops run every control cycle or simulator tick over a handful of numbers (the map
+projection, Pure pursuit's target search, Stanley's nearest sample, the corridor check, the
+vehicle model's integration, the oracle camera's line outlines); in Python each costs
+microseconds, and a
 numpy call on so few points costs as much. ``jit`` compiles such a loop with numba the first time
 it is called (numba is imported then, and the machine code is cached on disk), while the function
 stays plain Python under ``.py`` for tests and reading.
@@ -14,17 +16,28 @@ from collections.abc import Callable
 
 
 def jit(fn: Callable) -> Callable:
-    """``fn`` compiled by numba (nopython, cached) when first called; ``.py`` is ``fn`` itself."""
-    compiled = None
+    """``fn`` compiled by numba (nopython, cached) when first called; ``.py`` is ``fn`` itself.
+
+    A compiled function may call other ``jit`` functions of its module: they are compiled first
+    and take their names' places in the module (numba resolves them there)."""
 
     @functools.wraps(fn)
     def call(*args):
-        nonlocal compiled
-        if compiled is None:
-            from numba import njit
-
-            compiled = njit(cache=True)(fn)
-        return compiled(*args)
+        return _compiled(call)(*args)
 
     call.py = fn
+    call.dispatcher = None
     return call
+
+
+def _compiled(wrapper: Callable):
+    if wrapper.dispatcher is None:
+        from numba import njit
+
+        names = wrapper.py.__globals__
+        for name in wrapper.py.__code__.co_names:  # the jit functions it calls
+            dep = names.get(name)
+            if hasattr(dep, "dispatcher") and hasattr(dep, "py"):
+                names[name] = _compiled(dep)
+        wrapper.dispatcher = njit(cache=True)(wrapper.py)
+    return wrapper.dispatcher

@@ -1,4 +1,4 @@
-"""``hybridtrack``: scenarios, sim, bench (SPEC section 10)."""
+"""``hybridtrack``: scenarios, sim, bench, roads, campaign, lanes (SPEC section 10)."""
 
 from __future__ import annotations
 
@@ -31,6 +31,11 @@ def _write_json(path: Path | None, obj) -> None:
     path.write_text(json.dumps(obj, indent=2, allow_nan=False) + "\n", encoding="utf-8")
 
 
+def _check_seed(seed: int, name: str = "--seed") -> None:
+    if seed < 0:
+        raise HybridtrackError(f"{name} must be a non-negative integer, got {seed}")
+
+
 @app.command()
 def scenarios() -> None:
     """List the built-in scenario names, one a line."""
@@ -53,6 +58,7 @@ def sim(
     from hybridtrack.cli.tables import runs_table
     from hybridtrack.sim.runner import run_one
 
+    _check_seed(seed)
     record, _ = run_one(scenario, tracker, seed, perception, plot)
     console.print(runs_table([record]))
     if not record["success"]:
@@ -81,8 +87,10 @@ def bench(
 
     scenarios_ = scenario or builtin_names()
     trackers_ = tracker or tracker_names()
-    if seeds < 1:
-        raise HybridtrackError("--seeds must be at least 1")
+    _check_seed(seed)
+    for name, value in (("--seeds", seeds), ("--workers", workers)):
+        if value < 1:
+            raise HybridtrackError(f"{name} must be at least 1, got {value}")
     records: list[dict] = []
     with Progress(TextColumn("[bold]bench"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                   TextColumn("{task.description}"), console=err_console, transient=True) as bar:
@@ -112,6 +120,125 @@ def bench(
     _write_json(json_path, result)
     if plots is not None:
         console.print(f"plots written to {plots}/")
+
+
+roads_app = typer.Typer(no_args_is_help=True, help="Random roads in the scenario format: generate, profiles.")
+app.add_typer(roads_app, name="roads")
+
+
+@roads_app.command("generate")
+def roads_generate(
+    n: Annotated[int, typer.Option("--n", help="how many roads to write")],
+    seed: Annotated[int, typer.Option(help="road seed of the first road; road k has seed SEED + k")],
+    out: Annotated[Path, typer.Option(help="folder to write the scenario files into")],
+    profile: Annotated[str, typer.Option(help="mixed | urban | rural")] = "mixed",
+    strict: Annotated[bool, typer.Option(help="refuse (instead of skip) a road the reference cannot drive")] = False,
+) -> None:
+    """Write N random roads (scenario files) that the reference driver can drive."""
+    from hybridtrack.roads import generate_roads
+
+    with Progress(TextColumn("[bold]roads"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                  TextColumn("{task.description}"), console=err_console, transient=True) as bar:
+        task = bar.add_task("", total=n)
+        made = generate_roads(n, seed, out, profile, strict,
+                              progress=lambda done, total, name: bar.update(task, completed=done, description=name))
+    for name, why in made.skipped:
+        console.print(f"[yellow]skipped {name}:[/yellow] not drivable, the reference failed ({why})")
+    console.print(f"{len(made.written)} roads written to {out}/ (profile {profile}, road seeds from {seed}; "
+                  f"{len(made.skipped)} skipped)")
+
+
+@roads_app.command("profiles")
+def roads_profiles() -> None:
+    """The road profiles and what they draw."""
+    from rich.table import Table
+
+    from hybridtrack.roads import PROFILES
+
+    table = Table(title="road profiles (docs/scenarios.md)")
+    for col in ("profile", "length [m]", "radius [m]", "cap [km/h]", "a_lat [m/s2]", "elements", "per km"):
+        table.add_column(col)
+    for p in PROFILES.values():
+        elements = ", ".join(f"{k} {v:.2f}" for k, v in p.elements.items())
+        per_km = (f"tunnels {p.tunnels_per_km}, GNSS zones {p.gnss_zones_per_km}, junctions {p.junctions_per_km}, "
+                  f"worn paint {p.worn_per_km}")
+        table.add_row(p.name, f"{p.length[0]:.0f}-{p.length[1]:.0f}", f"{p.radius[0]:.0f}-{p.radius[1]:.0f}",
+                      f"{p.speed_cap[0]:.0f}-{p.speed_cap[1]:.0f}", f"{p.a_lat[0]}-{p.a_lat[1]}", elements, per_km)
+    console.print(table)
+
+
+@app.command()
+def campaign(
+    folder: Annotated[Path | None, typer.Argument(help="folder of scenario files (or use --generate)")] = None,
+    generate: Annotated[int | None, typer.Option(help="generate this many roads instead of reading a folder")] = None,
+    seed: Annotated[int, typer.Option(help="road seed of the first generated road")] = 0,
+    profile: Annotated[str, typer.Option(help="profile of the generated roads: mixed | urban | rural")] = "mixed",
+    tracker: Annotated[list[str] | None, typer.Option(help="tracker (repeatable); default: all")] = None,
+    seeds: Annotated[int, typer.Option(help="noise seeds 0 .. K-1 for every road")] = 1,
+    workers: Annotated[int, typer.Option(help="processes (default: both cores)")] = 2,
+    perception: Annotated[str, typer.Option(help="oracle | enet")] = "oracle",
+    json_path: Annotated[Path | None, typer.Option("--json", help='write {"runs": [...], "summary": {...}} here')
+                         ] = None,
+    report: Annotated[Path | None, typer.Option(help="write the plots (and the generated roads) into this folder")
+                      ] = None,
+) -> None:
+    """Robustness campaign: every tracker on every road (a folder of scenario files, or generated
+    roads), success with Wilson intervals, the best-single-tracker bound, the failure causes."""
+    import tempfile
+
+    from hybridtrack.campaign.runner import CampaignError, check_counts, discover, run_campaign
+    from hybridtrack.cli.tables import campaign_tables
+    from hybridtrack.lanes.pipeline import check_perception
+    from hybridtrack.roads import generate_roads
+    from hybridtrack.trackers.base import tracker_names
+
+    if (folder is None) == (generate is None):
+        raise CampaignError("give a folder of scenario files or --generate N, not both and not neither")
+    check_counts(**({"generate": generate} if generate is not None else {}), seeds=seeds, workers=workers)
+    _check_seed(seed)
+    check_perception(perception)
+    trackers_ = tracker or tracker_names()
+    tmp = None
+    with Progress(TextColumn("[bold]campaign"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                  TextColumn("{task.description}"), console=err_console, transient=True) as bar:
+        task = bar.add_task("", total=None)
+        if generate is not None:
+            if report is not None:
+                roads_dir = report / "roads"
+            else:
+                tmp = tempfile.TemporaryDirectory(prefix="hybridtrack-roads-")
+                roads_dir = Path(tmp.name)
+            made = generate_roads(generate, seed, roads_dir, profile, progress=lambda done, total, name: bar.update(
+                task, completed=done, total=total, description=f"generating {name}"))
+            files = made.written
+            for name, why in made.skipped:
+                console.print(f"[yellow]skipped {name}:[/yellow] not drivable, the reference failed ({why})")
+        else:
+            files = discover(folder)
+        try:
+            result = run_campaign(files, trackers_, list(range(seeds)), workers, perception,
+                                  lambda done, total, what: bar.update(task, completed=done, total=total,
+                                                                       description=what))
+        finally:
+            if tmp is not None:
+                tmp.cleanup()
+    trackers_ = result["summary"]["trackers"]
+    for table in campaign_tables(result["summary"], trackers_):
+        console.print(table)
+    for b in result["summary"]["broken_files"]:
+        console.print(f"[red]broken file {b['file']}:[/red] {b['error']}")
+    for name in result["summary"]["not_drivable"]:
+        console.print(f"[yellow]{name}:[/yellow] not drivable (the reference failed); its drives count in the "
+                      "rates but not in the reference-completed ones")
+    for r in result["runs"]:
+        if r.get("error"):
+            console.print(f"[red]error in {r['scenario']} / {r['tracker']} / seed {r['seed']}:[/red] {r['error']}")
+    _write_json(json_path, result)
+    if report is not None and result["runs"]:
+        from hybridtrack.campaign.report import write_report
+
+        paths = write_report(result, report, trackers_, perception=perception)
+        console.print(f"report: {len(paths)} plots in {report}/")
 
 
 lanes_app = typer.Typer(no_args_is_help=True,

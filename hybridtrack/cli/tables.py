@@ -140,3 +140,40 @@ def comparison_table(rows: list[dict], title: str = "") -> Table:
                       f"{r['steer_no_worse_runs']}/{r['paired_runs']}", fmt(r["max_switch_jump_deg"], 3),
                       fmt(r["baseline_max_switch_jump_deg"], 3), f"{r['switches']}  {r['baseline_switches']}")
     return table
+
+
+def _pct(rate: dict) -> tuple[str, str]:
+    if not rate or not rate["runs"]:
+        return "-", "-"
+    lo, hi = rate["wilson95"]
+    share = f"{rate['successes']}/{rate['runs']} ({100 * rate['success_rate']:.1f} %)"
+    return share, f"{100 * lo:.1f}-{100 * hi:.1f} %"
+
+
+def campaign_tables(summary: dict, trackers: list[str]) -> list[Table]:
+    """A campaign's summary: success per tracker (all drives and the drives the reference
+    completes), the best-single-tracker bound with each hybrid's misses, and the failure causes."""
+    ref_ok = summary.get("reference_ok")
+    t1 = Table(title=f"Success: {summary['drives']} drives ({summary['roads']} roads x noise seeds {summary['seeds']})")
+    for text in ("tracker", "every drive", "Wilson 95 %", "drives the reference completes", "Wilson 95 %", "errors"):
+        t1.add_column(text, justify="left" if text == "tracker" else "right")
+    for t in trackers:
+        t1.add_row(t, *_pct(summary[t]), *(_pct(ref_ok[t]) if ref_ok else ("-", "-")), str(summary[t]["errors"]))
+    best = summary["best_single"]
+    t2 = Table(title=f"Best single tracker bound: {best['drives']} drives where one of {', '.join(best['singles'])} "
+               "succeeds")
+    for text in ("hybrid", "succeeds on the bound", "Wilson 95 %", "missed (road / seed)"):
+        t2.add_column(text, justify="left" if text in ("hybrid", "missed (road / seed)") else "right")
+    for h in (k for k in trackers if k in best):
+        missed = best[h]["missed"]
+        names = ", ".join(f"{m['scenario']}/{m['seed']}" for m in missed[:8]) + (" ..." if len(missed) > 8 else "")
+        t2.add_row(h, *_pct(best[h]), names or "none")
+    causes = summary["causes"]
+    names = sorted({c for t in trackers for c in causes.get(t, {})})
+    t3 = Table(title="Failure causes (runs; docs/campaign.md)")
+    t3.add_column("cause")
+    for t in trackers:
+        t3.add_column(t, justify="right")
+    for c in names:
+        t3.add_row(c, *(str(causes.get(t, {}).get(c, 0)) for t in trackers))
+    return [t1, t2, t3]

@@ -119,6 +119,7 @@ class HDMap:
     _waypoints: dict = field(default_factory=dict, repr=False)
     _table: np.ndarray | None = field(default=None, repr=False)
     _next_change: list | None = field(default=None, repr=False)
+    derived: dict = field(default_factory=dict, repr=False)  # results others compute once per map, keyed by them
 
     def __post_init__(self):
         n = len(self.route.s)
@@ -161,6 +162,16 @@ class HDMap:
         c, sn = np.cos(r.yaw[i]), np.sin(r.yaw[i])
         s = np.minimum(np.maximum(r.s[i] + dx * c + dy * sn, 0.0), r.length)
         return s, -dx * sn + dy * c, i
+
+    def corridor_excess(self, x: float, y: float, yaw: float, footprint: np.ndarray, s_hint: float,
+                        window: float = 8.0) -> tuple[float, float]:
+        """How far [m] the footprint (vehicle-frame corners, (K, 2)) of a rear axle at (x, y, yaw)
+        reaches beyond the corridor's left and right limits (> 0: outside), each corner projected
+        as ``project_many`` does near ``s_hint``; one compiled call, as it runs every tick."""
+        if self._table is None:
+            self.project(x, y, s_hint)  # builds the table
+        return _corridor_excess(self._table, self.corridor_left, self.corridor_right, x, y, yaw, footprint,
+                                float(s_hint), int(window / SAMPLE_SPACING), SAMPLE_SPACING)
 
     # --- queries of the system ---
     def global_path(self, s: float, n: int = 30, spacing: float = 1.0) -> np.ndarray:
@@ -252,3 +263,27 @@ def _project(table, x, y, s_hint, window, spacing):
     along = dx * table[i, 2] + dy * table[i, 3]
     lateral = -dx * table[i, 3] + dy * table[i, 2]
     return min(max(table[i, 4] + along, 0.0), table[last, 4]), lateral, i, table[i, 5]
+
+
+@jit
+def _corridor_excess(table, left, right, x, y, yaw, footprint, s_hint, k, spacing):
+    """``corridor_excess``: per corner the nearest route sample within k samples of s_hint (the
+    first of equals, as np.argmin), its lateral offset, and the largest excess on either side."""
+    last = table.shape[0] - 1
+    c, sn = np.cos(yaw), np.sin(yaw)
+    centre = int(np.rint(s_hint / spacing))
+    worst_left, worst_right = -np.inf, -np.inf
+    for j in range(footprint.shape[0]):
+        px = x + c * footprint[j, 0] - sn * footprint[j, 1]
+        py = y + sn * footprint[j, 0] + c * footprint[j, 1]
+        best, i = np.inf, 0
+        for q in range(centre - k, centre + k + 1):
+            m = min(max(q, 0), last)
+            d = (table[m, 0] - px) ** 2 + (table[m, 1] - py) ** 2
+            if d < best:
+                best, i = d, m
+        dx, dy = px - table[i, 0], py - table[i, 1]
+        lat = -dx * table[i, 3] + dy * table[i, 2]
+        worst_left = max(worst_left, lat - left[i])
+        worst_right = max(worst_right, -lat - right[i])
+    return worst_left, worst_right

@@ -25,12 +25,15 @@ minimal-risk stop) takes over in the simulator.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
 from hybridtrack.errors import HybridtrackError
 from hybridtrack.maps.scenario import Scenario
+from hybridtrack.observer.preview import cached_preview
 from hybridtrack.observer.reliability import gps_reliable, lane_reliable
 from hybridtrack.trackers.base import Observation, SteeringCommand, register
+from hybridtrack.trackers.localization import DeadReckoning, gnss_pose
 from hybridtrack.trackers.pure_pursuit import PP_VISION, PurePursuitGps, PurePursuitVision
 from hybridtrack.trackers.stanley import StanleyGps
 from hybridtrack.vehicle.params import VehicleParams
@@ -45,10 +48,17 @@ class HybridParams:
     lane_debounce: float = 0.0  # [s] a vision path must stay unreliable this long to count as unreliable
     anticipate: float = 0.0  # [s] a hand-over the map announces is blended in over this time before it
     vision_gate: bool = False  # with GPS reliable, pp-vision steers on the last vision path that passed eq. 7
+    map_agreement: float = 0.0  # [m] with GPS reliable, a vision path this far from the map path 10 m ahead
+    # is not reliable (0: no check)
+    dead_reckoning: bool = False  # the GPS trackers steer on a dead-reckoned pose while GNSS is unreliable
+    foresee: bool = False  # hand over before the chosen tracker is predicted to leave its lane (preview.py)
+    room_min: float = 0.1  # [m] a tracker predicted to keep less room than this ahead is about to fail
 
 
 PAPER = HybridParams()
-IMPROVED = HybridParams(dwell=0.3, blend_time=0.1, bumpless=True, lane_debounce=0.1, anticipate=0.5, vision_gate=True)
+IMPROVED = HybridParams(dwell=0.3, blend_time=0.1, bumpless=True, lane_debounce=0.1, anticipate=0.5, vision_gate=True,
+                        map_agreement=0.5, dead_reckoning=True, foresee=True, room_min=0.1)
+AGREEMENT_AT = 10.0  # [m] ahead of the rear axle, where the vision path and the map path are compared
 
 
 def select(gps_ok: bool, complex_road: bool, lanes_ok: bool) -> str:
@@ -73,6 +83,12 @@ class Hybrid:
             "pp-gps": PurePursuitGps(vehicle, scenario),
             "stanley-gps": StanleyGps(vehicle, scenario),
         }
+        self.dr = None
+        if params.dead_reckoning:
+            self.dr = DeadReckoning(self.hdmap, vehicle.gnss_x, scenario.utm_zone, vehicle.rear_slip_gain)
+            for name in ("pp-gps", "stanley-gps"):
+                self.trackers[name].client.pose_source = self.dr.pose
+        self.preview = cached_preview(self.hdmap, vehicle, scenario.bank) if params.foresee else None
         self.reset()
 
     def reset(self, steer: float = 0.0) -> None:
@@ -85,9 +101,12 @@ class Hybrid:
         self._last: dict[str, SteeringCommand] = {}
         self._next_run = dict.fromkeys(self.trackers, -1e9)
         self._steer = steer
+        self._v = 0.0
         self._lane_bad_since: float | None = None
         self._good_lanes = None
         self.switches: list[dict] = []
+        if self.dr is not None:
+            self.dr.reset()
 
     @property
     def last_steer(self) -> float:
@@ -117,13 +136,26 @@ class Hybrid:
         return self.hdmap.is_complex(s) if s is not None else False
 
     def command(self, obs: Observation) -> SteeringCommand:
+        self._v = obs.speed
         gps_ok = gps_reliable(obs.gnss, obs.t)
         eq7 = lane_reliable(obs.lanes)
+        fix = None  # the GNSS pose now, computed once for the checks that need it
+        if gps_ok and (self.dr is not None or self.p.map_agreement > 0.0):
+            client = self.trackers["pp-gps"].client
+            try:
+                fix = gnss_pose(obs, client.lever_x, client.utm_zone, client.params)
+            except HybridtrackError:
+                fix = None
+        if eq7 and fix is not None and self.p.map_agreement > 0.0:
+            eq7 = self._agrees_with_map(obs, fix)
+        dr_ok = False
+        if self.dr is not None:
+            self.dr.update(obs, gps_ok, eq7, fix)
+            dr_ok = not gps_ok and self.dr.trusted
         self._run_all(obs, gps_ok, eq7)
         lanes_ok = self._lanes_ok(obs, eq7)
         complex_road = self._road_is_complex()
-        wanted = select(gps_ok, complex_road, lanes_ok)
-        why = f"gps={int(gps_ok)} map={int(complex_road)} lane={int(lanes_ok)}"
+        wanted, why = self._choose(gps_ok, dr_ok, complex_road, lanes_ok)
         if wanted != self.active and self.active is not None and obs.t - self._since < self.p.dwell:
             held = self._last.get(self.active)
             if held is not None and held.steer is not None:
@@ -152,6 +184,57 @@ class Hybrid:
                 self._blend_from = None
         self._steer = steer
         return SteeringCommand(steer, source=wanted, reason=why)
+
+    def _choose(self, gps_ok: bool, dr_ok: bool, complex_road: bool, lanes_ok: bool) -> tuple[str, str]:
+        """Table 3; a trusted dead-reckoned pose stands in for GPS where pp-vision has no reliable
+        path; and with ``foresee``, a tracker predicted to leave its lane ahead gives way to the
+        available one predicted to keep the most room."""
+        why = f"gps={int(gps_ok)} map={int(complex_road)} lane={int(lanes_ok)}"
+        wanted = select(gps_ok, complex_road, lanes_ok)
+        if dr_ok and not lanes_ok:
+            wanted, why = select(True, complex_road, False), why + " dead-reckoning"
+        s = self.trackers["pp-gps"].client.s
+        pv = self.preview
+        if pv is None or s is None:
+            return wanted, why
+        # how far each tracker is predicted to keep its room, against the road the car covers in the horizon
+        horizon = max(pv.p.min_ahead, self._v * pv.p.horizon)
+        mine = pv.fail_distance(wanted, s, self.p.room_min)
+        if mine >= horizon:
+            return wanted, why
+        usable = [n for n in self.trackers if (lanes_ok if n == "pp-vision" else gps_ok or dr_ok)]
+        best = max(usable, key=lambda n: (pv.fail_distance(n, s, self.p.room_min), pv.room_ahead(n, s)),
+                   default=wanted)
+        theirs = pv.fail_distance(best, s, self.p.room_min)
+        if theirs > mine:
+            return best, why + f" foresee: {wanted} leaves its lane in {mine:.0f} m, {best} in {theirs:.0f} m"
+        return wanted, why
+
+    def _agrees_with_map(self, obs: Observation, pose) -> bool:
+        """The vision path and the map path (moved into the vehicle frame with the GNSS ``pose``)
+        agree within ``map_agreement`` at AGREEMENT_AT metres ahead (a wrong-lane path, a fit of a
+        false blob, or a map that no longer matches the road fail this)."""
+        lanes = obs.lanes
+        path = lanes.path
+        moved = obs.speed * max(obs.t - lanes.stamp, 0.0) if lanes.stamp is not None else 0.0
+        x0, n = float(path[0, 0]), len(path)
+        step = (float(path[-1, 0]) - x0) / (n - 1)  # the lane pipeline's 31 points are evenly spaced in x
+        u = (AGREEMENT_AT + moved - x0) / step if step > 0.0 else -1.0
+        if not 0.0 <= u <= n - 1:
+            return True  # the vision path does not reach that far: nothing to compare
+        k = min(int(u), n - 2)
+        a = u - k
+        y_vision = (1.0 - a) * float(path[k, 1]) + a * float(path[k + 1, 1])
+        hd = self.hdmap
+        i = hd.index(self.trackers["pp-gps"].client.s + AGREEMENT_AT) if self.trackers["pp-gps"].client.s is not None \
+            else hd.project(pose.x, pose.y).index
+        r = hd.route
+        dx, dy = float(r.x[i]) - pose.x, float(r.y[i]) - pose.y
+        c, sn = math.cos(pose.yaw), math.sin(pose.yaw)
+        ahead, left = c * dx + sn * dy, -sn * dx + c * dy
+        # the map path's lateral offset where the vision path is read (the route point is about AGREEMENT_AT ahead)
+        y_map = left + (AGREEMENT_AT - ahead) * math.tan(float(r.yaw[i]) - pose.yaw)
+        return abs(y_vision - y_map) <= self.p.map_agreement
 
     def _anticipated(self, steer: float, wanted: str, gps_ok: bool, complex_road: bool, lanes_ok: bool,
                      v: float) -> float:

@@ -168,7 +168,7 @@ class RoadRenderer:
             paint = self._painted[i][win] & (vx > cam.x + 0.5)
             if not paint.any():
                 continue
-            polys = self._lines._strips(vx, vy, paint, stride=3)
+            polys = self._lines.strip_polygons(vx, vy, paint, stride=3)
             if polys:  # code: 1 white, 2 yellow (centre line); + 2 where the line is worn (faint)
                 code = (2 if self._center[i] else 1) + (2 if (b.marking[win] == 3).any() else 0)
                 cv2.fillPoly(paint_img, polys, code, lineType=cv2.LINE_8)

@@ -12,12 +12,14 @@ occluding vehicles, frame dropouts and false blobs. Markings absent in the map a
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass
 
 import cv2
 import numpy as np
 
+from hybridtrack.jit import jit
 from hybridtrack.maps.hdmap import HDMap
 from hybridtrack.vehicle.params import VehicleParams
 
@@ -46,18 +48,18 @@ class CameraModel:
     def fx(self) -> float:
         return (self.width / 2.0) / math.tan(self.hfov / 2.0)
 
-    @property
+    @functools.cached_property
     def K(self) -> np.ndarray:  # noqa: N802 - the usual name
         f = self.fx
         return np.array([[f, 0.0, (self.width - 1) / 2.0], [0.0, f, (self.height - 1) / 2.0], [0.0, 0.0, 1.0]])
 
-    @property
+    @functools.cached_property
     def R(self) -> np.ndarray:  # noqa: N802
         """Rotation vehicle -> camera (rows: the camera axes in the vehicle frame)."""
         c, s = math.cos(self.pitch), math.sin(self.pitch)
         return np.array([[0.0, -1.0, 0.0], [-s, 0.0, -c], [c, 0.0, -s]])
 
-    @property
+    @functools.cached_property
     def position(self) -> np.ndarray:
         return np.array([self.x, self.y, self.height_m])
 
@@ -68,11 +70,13 @@ class CameraModel:
     def ground_to_image(self, xy: np.ndarray) -> np.ndarray:
         """(N, 2) ground points (vehicle frame, z = 0) -> (N, 2) pixels (u, v); NaN behind the camera."""
         xy = np.atleast_2d(np.asarray(xy, dtype=float))
-        pc = self.vehicle_to_camera(np.column_stack([xy, np.zeros(len(xy))]))
+        pts = np.empty((len(xy), 3))
+        pts[:, :2] = xy
+        pts[:, 2] = 0.0
+        pc = self.vehicle_to_camera(pts)
         z = pc[:, 2]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            uv = (pc @ self.K.T)[:, :2] / z[:, None]
-        uv[z <= 1e-6] = np.nan
+        uv = np.full((len(xy), 2), np.nan)
+        np.divide((pc @ self.K.T)[:, :2], z[:, None], out=uv, where=(z > 1e-6)[:, None])
         return uv
 
     def image_to_ground(self, uv: np.ndarray) -> np.ndarray:
@@ -158,7 +162,7 @@ class OracleSegmenter:
             return LaneFrame(stamp=t, labels=None, lines_visible=0)
         img = np.zeros((cam.height, cam.width), dtype=np.uint8)
         c, sn = math.cos(yaw), math.sin(yaw)
-        visible = set()
+        lines = []  # (label, ground outline points, points per painted run) of every line in view
         for i, label in self.labels_for(s, lateral).items():
             b = self.hdmap.boundaries[i]
             lo, hi = np.searchsorted(b.s, [s - 2.0, s + self.max_range])
@@ -169,46 +173,29 @@ class OracleSegmenter:
             paint = self._painted[i][lo:hi] & (vx > cam.x + 1.0)
             if not paint.any():
                 continue
-            polys = self._strips(vx, vy, paint)
-            if polys:
-                cv2.fillPoly(img, polys, int(label))
-                visible.add(label)
+            ground, counts = _strip_outline(vx, vy, paint, 5, self.paint_width, self.min_px, cam.x, cam.fx)
+            if len(counts):
+                lines.append((label, ground, counts))
+        visible = set()
+        if lines:  # every outline point through one projection, then one polygon per painted run
+            uv = cam.ground_to_image(np.concatenate([g for _, g, _ in lines]))
+            start = 0
+            for label, ground, counts in lines:
+                block = uv[start : start + len(ground)]
+                start += len(ground)
+                polys = _run_polygons(block, counts)
+                if polys:
+                    cv2.fillPoly(img, polys, int(label))
+                    visible.add(label)
         if self.rng is not None:
             self._apply_faults(img)
         return LaneFrame(stamp=t, labels=img, lines_visible=len(visible))
 
-    def _strips(self, vx: np.ndarray, vy: np.ndarray, paint: np.ndarray, stride: int = 5) -> list[np.ndarray]:
-        """Image polygons of the painted runs of one line (vehicle-frame points, 0.1 m apart).
-
-        Run ends stay exact (dash edges at 0.1 m); inside a run every ``stride``-th point is
-        enough for a smooth outline. All points go through one projection."""
-        cam = self.camera
-        edges = np.flatnonzero(np.diff(np.concatenate([[0], paint.astype(np.int8), [0]])))
-        runs = [(a, b) for a, b in zip(edges[::2], edges[1::2], strict=True) if b - a >= 2]
-        if not runs:
-            return []
-        picks = [np.append(np.arange(a, b - 1, stride), b - 1) for a, b in runs]
-        idx = np.concatenate(picks)
-        n = len(vx)
-        nxt, prv = np.minimum(idx + 1, n - 1), np.maximum(idx - 1, 0)
-        tx, ty = vx[nxt] - vx[prv], vy[nxt] - vy[prv]
-        norm = np.hypot(tx, ty)
-        norm[norm == 0] = 1.0
-        px, py = vx[idx], vy[idx]
-        half = 0.5 * np.maximum(self.paint_width, self.min_px * np.maximum(px - cam.x, 0.1) / cam.fx)
-        ox, oy = -ty / norm * half, tx / norm * half
-        ground = np.concatenate([np.column_stack([px + ox, py + oy]), np.column_stack([px - ox, py - oy])])
-        uv = cam.ground_to_image(ground)
-        m = len(idx)
-        left, right = uv[:m], uv[m:]
-        polys, start = [], 0
-        for pick in picks:
-            k = len(pick)
-            poly = np.vstack([left[start : start + k], right[start : start + k][::-1]])
-            start += k
-            if np.isfinite(poly).all():
-                polys.append(np.round(poly).astype(np.int32))
-        return polys
+    def strip_polygons(self, vx: np.ndarray, vy: np.ndarray, paint: np.ndarray, stride: int = 5) -> list[np.ndarray]:
+        """Image polygons of the painted runs of one line (vehicle-frame points, 0.1 m apart)."""
+        ground, counts = _strip_outline(vx, vy, paint, stride, self.paint_width, self.min_px, self.camera.x,
+                                        self.camera.fx)
+        return _run_polygons(self.camera.ground_to_image(ground), counts) if len(counts) else []
 
     def _apply_faults(self, img: np.ndarray) -> None:
         rng, f, cam = self.rng, self.faults, self.camera
@@ -227,3 +214,79 @@ class OracleSegmenter:
             v = int(rng.uniform(cam.height * 0.55, cam.height))
             cv2.ellipse(img, (u, v), (int(rng.uniform(10, 40)), int(rng.uniform(5, 20))), 0.0, 0.0, 360.0,
                         int(rng.integers(1, 5)), -1)
+
+
+def _run_polygons(uv: np.ndarray, counts: np.ndarray) -> list[np.ndarray]:
+    """Image polygons of one line's painted runs: uv holds the left outline of every run, then the
+    right one (``_strip_outline``'s order); a run with a point behind the camera is dropped."""
+    verts, keep = _polygon_vertices(uv, counts)
+    ends = np.cumsum(2 * counts)
+    return [verts[e - 2 * k : e] for k, e, ok in zip(counts, ends, keep, strict=True) if ok]
+
+
+@jit
+def _polygon_vertices(uv, counts):
+    """Each run's polygon (its left outline forward, its right outline back), rounded to pixels,
+    all in one array; and whether every vertex of the run is finite."""
+    m = uv.shape[0] // 2
+    verts = np.empty((2 * m, 2), dtype=np.int32)
+    keep = np.empty(counts.shape[0], dtype=np.bool_)
+    start = 0
+    for r in range(counts.shape[0]):
+        k = counts[r]
+        ok = True
+        for j in range(k):
+            for c in range(2):
+                a, b = uv[start + j, c], uv[m + start + j, c]
+                ok = ok and np.isfinite(a) and np.isfinite(b)
+                verts[2 * start + j, c] = np.int32(np.rint(a)) if np.isfinite(a) else 0
+                verts[2 * start + 2 * k - 1 - j, c] = np.int32(np.rint(b)) if np.isfinite(b) else 0
+        keep[r] = ok
+        start += k
+    return verts, keep
+
+
+@jit
+def _strip_outline(vx, vy, paint, stride, paint_width, min_px, cam_x, fx):
+    """The ground outline of the painted runs of one line (vehicle-frame points 0.1 m apart): run
+    ends exact (dash edges at 0.1 m), every ``stride``-th point inside a run, each point offset
+    to either side by half the painted width (never thinner than ``min_px`` pixels in the image).
+    Returns (left outlines of all runs, then right outlines) and the points per run."""
+    n = vx.shape[0]
+    picks = np.empty(n, dtype=np.int64)
+    counts = np.empty(n, dtype=np.int64)
+    m = runs = 0
+    a = 0
+    while a < n:
+        if not paint[a]:
+            a += 1
+            continue
+        b = a
+        while b < n and paint[b]:
+            b += 1
+        if b - a >= 2:  # the run a .. b - 1
+            k0 = m
+            q = a
+            while q < b - 1:
+                picks[m] = q
+                m += 1
+                q += stride
+            picks[m] = b - 1
+            m += 1
+            counts[runs] = m - k0
+            runs += 1
+        a = b
+    out = np.empty((2 * m, 2))
+    for j in range(m):
+        i = picks[j]
+        nx, pv = min(i + 1, n - 1), max(i - 1, 0)
+        tx, ty = vx[nx] - vx[pv], vy[nx] - vy[pv]
+        norm = np.hypot(tx, ty)
+        if norm == 0.0:
+            norm = 1.0
+        px, py = vx[i], vy[i]
+        half = 0.5 * max(paint_width, min_px * max(px - cam_x, 0.1) / fx)
+        ox, oy = -ty / norm * half, tx / norm * half
+        out[j, 0], out[j, 1] = px + ox, py + oy
+        out[m + j, 0], out[m + j, 1] = px - ox, py - oy
+    return out, counts[:runs]

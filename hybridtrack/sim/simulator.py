@@ -25,11 +25,11 @@ from hybridtrack.sensors.camera import CameraFaults, CameraModel, OracleSegmente
 from hybridtrack.sensors.gnss import GnssConfig, SimulatedGnss, fix_to_utm, rear_axle_to_antenna, sim_time_of
 from hybridtrack.sensors.imu import ImuConfig, SimulatedImu
 from hybridtrack.sensors.nmea import NmeaReader
-from hybridtrack.sim.longitudinal import SpeedController, SpeedControllerParams
 from hybridtrack.sim.result import SAFE_STATES, LaneTrace, ShadowTrace, SimResult
 from hybridtrack.trackers.base import Observation, SteeringCommand, Tracker, make_tracker
 from hybridtrack.units import G
 from hybridtrack.vehicle.actuator import SteeringActuator
+from hybridtrack.vehicle.longitudinal import SpeedController, SpeedControllerParams
 from hybridtrack.vehicle.models import Idx, VehicleModel
 from hybridtrack.vehicle.params import IONIQ_ELECTRIC_2020, VehicleParams
 
@@ -119,6 +119,7 @@ def simulate(scenario: Scenario | str, tracker: str | Tracker, seed: int = 0, *,
     active_names = [driver.name]
     shadow_rec = {t_.name: ([], [], [], []) for t_ in shadow_trackers}
     control_t, control_us = [], []
+    shadow_errors: dict[str, str] = {}
     lane_results, lane_arrivals, dropped_frames = [], [], 0
     perception_ms: list[float] = []  # wall time of each frame's lane measurement (inference + lane step)
     queue: list = []  # (arrival time, seq, kind, payload)
@@ -139,14 +140,9 @@ def simulate(scenario: Scenario | str, tracker: str | Tracker, seed: int = 0, *,
         s_hint = proj.s
 
         # --- safety: the footprint must stay inside the lane corridor ---
-        c, sn = math.cos(state.yaw), math.sin(state.yaw)
-        corners = np.column_stack([state.x + c * footprint[:, 0] - sn * footprint[:, 1],
-                                   state.y + sn * footprint[:, 0] + c * footprint[:, 1]])
-        cs, clat, ci = hdmap.project_many(corners, np.full(4, proj.s))
-        over_left = clat - hdmap.corridor_left[ci]
-        over_right = -clat - hdmap.corridor_right[ci]
-        if (over_left > 0).any() or (over_right > 0).any():
-            side = "centre line / left limit" if over_left.max() > over_right.max() else "curb / right limit"
+        over_left, over_right = hdmap.corridor_excess(state.x, state.y, state.yaw, footprint, proj.s)
+        if over_left > 0.0 or over_right > 0.0:
+            side = "centre line / left limit" if over_left > over_right else "curb / right limit"
             success, failed_at = False, proj.s
             reason = f"footprint crossed the {side} at s = {proj.s:.1f} m ({SAFE_STATES[safe]})"
             break
@@ -202,10 +198,18 @@ def simulate(scenario: Scenario | str, tracker: str | Tracker, seed: int = 0, *,
             if obs is None:  # one observation per tick, shared by every tracker that runs in it
                 obs = Observation(t=t, speed=wheel, gnss=latest_fix, imu=latest_imu, lanes=latest_lanes,
                                   truth=state, last_steer=steer_cmd)
-                blind = replace(obs, truth=None)  # what a tracker without privileged access sees
+                blind = Observation(t=t, speed=wheel, gnss=latest_fix, imu=latest_imu, lanes=latest_lanes,
+                                    truth=None, last_steer=steer_cmd)  # what a tracker without privileged access sees
             o = obs if "truth" in trk.needs else blind
             t0 = time.perf_counter_ns()
-            cmd = _safe_command(trk, o)
+            if trk is driver:
+                cmd = _safe_command(trk, o)
+            else:  # a shadow that crashes must not end the run it watches: no command, the error kept
+                try:
+                    cmd = _safe_command(trk, o)
+                except Exception as exc:  # noqa: BLE001
+                    shadow_errors.setdefault(trk.name, f"{type(exc).__name__}: {exc}")
+                    cmd = SteeringCommand(None, source=trk.name, reason="crashed")
             elapsed = (time.perf_counter_ns() - t0) / 1e3
             if trk is driver:
                 control_t.append(t)
@@ -261,7 +265,8 @@ def simulate(scenario: Scenario | str, tracker: str | Tracker, seed: int = 0, *,
         control_t=np.asarray(control_t), control_us=np.asarray(control_us), shadows=shadows_out,
         success=success, failed_at_m=failed_at, failure_reason=reason, finish_m=finish,
         lanes=LaneTrace.collect(lane_results, lane_arrivals, dropped_frames) if use_camera else None,
-        extras={"switch_log": list(getattr(driver, "switches", [])), "perception_ms": perception_ms},
+        extras={"switch_log": list(getattr(driver, "switches", [])), "perception_ms": perception_ms,
+                "shadow_errors": shadow_errors},
     )
 
 

@@ -14,6 +14,7 @@ from typing import NamedTuple
 from hybridtrack.errors import ObservationError
 from hybridtrack.sensors.gnss import fix_to_utm
 from hybridtrack.trackers.base import Observation
+from hybridtrack.units import wrap_angle
 
 N_WAYPOINTS = 30  # the paper's global path: 30 map points, 1 m apart
 
@@ -75,6 +76,7 @@ class GpsPathClient:
         self.lever_x = lever_x
         self.utm_zone = utm_zone
         self.params = params or LocalizationParams()
+        self.pose_source = None  # a callable obs -> Pose instead of the GNSS pose (the hybrid's dead reckoning)
         self.reset()
 
     def reset(self) -> None:
@@ -83,7 +85,181 @@ class GpsPathClient:
     def locate(self, obs: Observation):
         """(pose, rows, lo): the map's 30 waypoints ahead are rows[lo : lo + 30] (UTM, see
         ``HDMap.waypoints``); raises ObservationError or PathError."""
-        pose = gnss_pose(obs, self.lever_x, self.utm_zone, self.params)
+        src = self.pose_source
+        pose = gnss_pose(obs, self.lever_x, self.utm_zone, self.params) if src is None else src(obs)
         s = self.hdmap.project(pose.x, pose.y, self.s, 4.0 if self.s is not None else 8.0).s
         self.s = s
         return (pose, *self.hdmap.waypoints(s, N_WAYPOINTS))
+
+
+@dataclass(frozen=True)
+class DeadReckoningParams:
+    """The error budget of dead reckoning (docs/observer.md says where each figure comes from)."""
+
+    odometry_scale: float = 0.002  # [-] calibrated wheel odometry: 0.2 % of the distance driven (1 sigma)
+    heading_sigma: float = math.radians(0.1)  # [rad] IMU yaw bias at start (HWT901B: 0.1 deg dynamic accuracy)
+    bias_walk: float = math.radians(0.03)  # [rad / sqrt(s)] how fast that bias may wander
+    fix_sigma: float = 0.02  # [m] RTK fixed (SPEC section 3: 1 cm + 1 ppm CEP)
+    vision_sigma: float = 0.08  # [m] lateral offset of the vehicle in its lane from the vision path
+    vision_gate: float = 3.0  # [sigma] a vision offset further from the pose than this is not believed
+    vision_min_radius: float = 60.0  # [m] in tighter curves the fits' offset at the car (extrapolated) is not used
+    max_sigma: float = 0.3  # [m] beyond this uncertainty across the road ahead the pose is not trusted
+    max_time: float = 90.0  # [s] since the last reliable fix
+    ahead_time: float = 2.5  # [s] the road ahead whose turn makes the error along the road count across it
+    ahead_min: float = 20.0  # [m]
+
+
+class DeadReckoning:
+    """The rear-axle pose while GNSS is unreliable: a small extended Kalman filter on (x, y, IMU yaw
+    bias). It moves with the wheel speed along the IMU yaw, takes every reliable RTK fix (and
+    learns the IMU's bias from them), and, without GNSS, the vehicle's lateral offset in its lane
+    from a reliable vision path (a measurement along the route's normal: in curves it also
+    bounds the error along the road). While GPS is reliable the pose it gives is exactly the GNSS
+    pose of ``gnss_pose``; the filter only keeps its estimate ready for the outage."""
+
+    def __init__(self, hdmap, lever_x: float, utm_zone: int, rear_slip_gain: float = 0.0,
+                 gnss: LocalizationParams | None = None, params: DeadReckoningParams | None = None):
+        self.hdmap = hdmap
+        self.lever_x = lever_x
+        self.utm_zone = utm_zone
+        self.rear_slip_gain = rear_slip_gain  # [rad / (m/s^2)] rear-axle slip angle per lateral acceleration
+        self.gnss = gnss or LocalizationParams()
+        self.p = params or DeadReckoningParams()
+        self.reset()
+
+    def reset(self) -> None:
+        self._v = 0.0
+        self._fix: tuple[float, Pose] | None = None  # (time, GNSS pose) of the last update with a reliable fix
+        self._fix_stamp: float | None = None  # measurement time of the last fix the filter took
+        self.z: list[float] | None = None  # x [m], y [m], IMU yaw bias [rad]
+        self.P = [[0.0] * 3 for _ in range(3)]  # its covariance (plain floats: 3 x 3 is faster than numpy)
+        self.t = 0.0
+        self.s: float | None = None
+        self.last_fix_t = -math.inf
+        self.source = "none"  # "gnss", "dead reckoning" or "none"
+        self._lane_stamp = None
+
+    @property
+    def sigma(self) -> float:
+        """[m] the 1-sigma uncertainty that matters for tracking: across the road, plus the error along
+        it times the sine of how far the road turns within the next few seconds (an error along the
+        road becomes one across it in a curve)."""
+        if self.z is None or self.s is None:
+            return math.inf
+        r = self.hdmap.route
+        i = self.hdmap.index(self.s)
+        ahead = max(self.p.ahead_min, self._v * self.p.ahead_time)
+        turn = min(abs(wrap_angle(float(r.yaw[self.hdmap.index(self.s + ahead)]) - float(r.yaw[i]))), math.pi / 2)
+        c, sn = math.cos(float(r.yaw[i])), math.sin(float(r.yaw[i]))
+        P = self.P
+        along = c * c * P[0][0] + 2.0 * c * sn * P[0][1] + sn * sn * P[1][1]
+        across = sn * sn * P[0][0] - 2.0 * c * sn * P[0][1] + c * c * P[1][1]
+        return math.sqrt(max(across + along * math.sin(turn) ** 2, 0.0))
+
+    @property
+    def trusted(self) -> bool:
+        return self.source == "gnss" or (self.source == "dead reckoning" and self.sigma <= self.p.max_sigma
+                                         and self.t - self.last_fix_t <= self.p.max_time)
+
+    def update(self, obs: Observation, gps_ok: bool, lanes_ok: bool, fix: Pose | None = None) -> None:
+        """Once a cycle: predict with the odometry and IMU, then correct with a reliable fix (``fix``:
+        the GNSS pose of ``obs`` if already computed), or without one with the lateral offset of a
+        reliable vision path."""
+        self._fix = None
+        imu = obs.imu
+        if imu is None or not math.isfinite(imu.yaw) or not math.isfinite(obs.speed) \
+                or obs.t - imu.stamp > self.gnss.max_imu_age:
+            if self.source == "gnss":
+                self.source = "dead reckoning"
+            return
+        if gps_ok and fix is None:
+            try:
+                fix = gnss_pose(obs, self.lever_x, self.utm_zone, self.gnss)
+            except ObservationError:
+                fix = None
+        if not gps_ok:
+            fix = None
+        if fix is not None and self.z is not None and obs.gnss.stamp == self._fix_stamp:
+            self._fix, self.last_fix_t, self.source = (obs.t, fix), obs.t, "gnss"
+            return  # the same fix as last cycle: the filter waits for the next one (10 Hz)
+        if self.z is not None:
+            self._predict(obs, imu.yaw - self.rear_slip_gain * obs.speed * imu.yaw_rate)
+        if fix is not None:
+            self._fix, self._fix_stamp = (obs.t, fix), obs.gnss.stamp
+            r = self.p.fix_sigma**2
+            if self.z is None:
+                self.z, self.t, self._v = [fix.x, fix.y, 0.0], obs.t, max(obs.speed, 0.0)
+                self.P = [[r, 0.0, 0.0], [0.0, r, 0.0], [0.0, 0.0, self.p.heading_sigma**2]]
+            else:
+                self._correct((1.0, 0.0, 0.0), fix.x - self.z[0], r)
+                self._correct((0.0, 1.0, 0.0), fix.y - self.z[1], r)
+            self.last_fix_t, self.source = obs.t, "gnss"
+            self.s = self.hdmap.project(fix.x, fix.y, self.s).s
+            return
+        if self.z is None:
+            return
+        self.source = "dead reckoning"
+        proj = self.hdmap.project(self.z[0], self.z[1], self.s)
+        self.s = proj.s
+        lanes = obs.lanes
+        if (lanes_ok and lanes is not None and lanes.stamp != self._lane_stamp and lanes.offset_at_vehicle is not None
+                and getattr(lanes, "source", "both") == "both"
+                and abs(float(self.hdmap.route.kappa[proj.index])) <= 1.0 / self.p.vision_min_radius):
+            # both lines measured, on a road straight enough that the fits' offset at the car is sound
+            self._lane_stamp = lanes.stamp
+            h = (-math.sin(proj.yaw), math.cos(proj.yaw), 0.0)  # the route's left normal
+            innovation = -lanes.offset_at_vehicle - proj.lateral  # measured minus predicted offset in the lane
+            r = self.p.vision_sigma**2
+            P = self.P
+            hph = h[0] * (P[0][0] * h[0] + P[0][1] * h[1]) + h[1] * (P[1][0] * h[0] + P[1][1] * h[1])
+            if innovation * innovation <= self.p.vision_gate**2 * (hph + r):
+                self._correct(h, innovation, r)
+
+    def _predict(self, obs: Observation, course: float) -> None:
+        """x += ds cos(c), y += ds sin(c) with c the rear axle's course (IMU yaw less its slip) less
+        the bias, ds from the mean wheel speed over the step; P = F P F^T + Q."""
+        dt = max(obs.t - self.t, 0.0)
+        ds = 0.5 * (max(obs.speed, 0.0) + self._v) * dt
+        self._v = max(obs.speed, 0.0)
+        imu_yaw = course
+        z, P = self.z, self.P
+        yaw = imu_yaw - z[2]
+        c, sn = math.cos(yaw), math.sin(yaw)
+        z[0] += ds * c
+        z[1] += ds * sn
+        a, b = ds * sn, -ds * c  # d(x, y) / d(bias)
+        q = (self.p.odometry_scale * ds) ** 2  # along the heading
+        p02, p12, p22 = P[0][2], P[1][2], P[2][2]
+        p00 = P[0][0] + 2.0 * a * p02 + a * a * p22 + c * c * q
+        p01 = P[0][1] + a * p12 + b * p02 + a * b * p22 + c * sn * q
+        p11 = P[1][1] + 2.0 * b * p12 + b * b * p22 + sn * sn * q
+        p02, p12 = p02 + a * p22, p12 + b * p22
+        p22 += self.p.bias_walk**2 * dt
+        self.P = [[p00, p01, p02], [p01, p11, p12], [p02, p12, p22]]
+        self.t = obs.t
+
+    def _correct(self, h: tuple[float, float, float], innovation: float, r: float) -> None:
+        """A scalar measurement h . z with variance r."""
+        P = self.P
+        ph = [P[i][0] * h[0] + P[i][1] * h[1] + P[i][2] * h[2] for i in range(3)]
+        s = h[0] * ph[0] + h[1] * ph[1] + h[2] * ph[2] + r
+        k = [v / s for v in ph]
+        for i in range(3):
+            self.z[i] += k[i] * innovation
+        self.P = [[P[i][j] - k[i] * ph[j] for j in range(3)] for i in range(3)]
+
+    def pose(self, obs: Observation) -> Pose:
+        """The pose now, for the GPS trackers; ObservationError when it is not trusted."""
+        if self.source == "gnss":
+            if self._fix is not None and self._fix[0] == obs.t:
+                return self._fix[1]
+            return gnss_pose(obs, self.lever_x, self.utm_zone, self.gnss)
+        if not self.trusted:
+            if self.source == "none":
+                raise ObservationError("no pose: no reliable GNSS fix yet")
+            raise ObservationError(f"dead-reckoned pose not trusted ({self.sigma:.2f} m 1-sigma, "
+                                   f"{obs.t - self.last_fix_t:.0f} s since the last reliable fix)")
+        dt = max(obs.t - self.t, 0.0)  # carried on to now along the corrected course
+        yaw = obs.imu.yaw - self.z[2] - self.rear_slip_gain * obs.speed * obs.imu.yaw_rate
+        step = obs.speed * dt
+        return Pose(self.z[0] + step * math.cos(yaw), self.z[1] + step * math.sin(yaw), yaw, obs.speed)

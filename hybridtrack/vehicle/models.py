@@ -21,7 +21,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from hybridtrack.units import G, wrap_angle
+import numpy as np
+
+from hybridtrack.jit import jit
+from hybridtrack.units import G
 from hybridtrack.vehicle.params import VehicleParams
 from hybridtrack.vehicle.state import VehicleState
 
@@ -41,24 +44,33 @@ class Idx:
 KINEMATIC_BELOW = 0.1  # [m/s] CommonRoad's switch to the kinematic model
 
 
-def _constrain(x: list[float], u_steer: float, u_acc: float, p: VehicleParams) -> tuple[float, float]:
+def model_params(p: VehicleParams) -> tuple[float, ...]:
+    """The parameters the model equations read, as one tuple of floats (for the compiled step)."""
+    return (p.wheelbase, p.cg_to_rear, p.cg_to_front, p.friction, p.cornering_front, p.cornering_rear, p.cg_height,
+            p.mass, p.yaw_inertia, p.max_steer, p.max_steer_rate, p.max_accel, p.max_speed)
+
+
+@jit
+def _constrain(x, u_steer, u_acc, p):
     """CommonRoad's steering and acceleration constraints (limits of angle, rate, accel, speed)."""
-    d = x[Idx.steer]
-    if (d <= -p.max_steer and u_steer <= 0) or (d >= p.max_steer and u_steer >= 0):
+    max_steer, max_rate, max_acc, max_speed = p[9], p[10], p[11], p[12]
+    d = x[2]
+    if (d <= -max_steer and u_steer <= 0) or (d >= max_steer and u_steer >= 0):
         u_steer = 0.0
     else:
-        u_steer = min(max(u_steer, -p.max_steer_rate), p.max_steer_rate)
-    v = x[Idx.v]
-    if (v <= 0.0 and u_acc <= 0) or (v >= p.max_speed and u_acc >= 0):
+        u_steer = min(max(u_steer, -max_rate), max_rate)
+    v = x[3]
+    if (v <= 0.0 and u_acc <= 0) or (v >= max_speed and u_acc >= 0):  # noqa: SIM108 - as CommonRoad writes it
         u_acc = 0.0
     else:
-        u_acc = min(max(u_acc, -p.max_accel), p.max_accel)
+        u_acc = min(max(u_acc, -max_acc), max_acc)
     return u_steer, u_acc
 
 
-def _kinematic_rhs(x, us, ua, p: VehicleParams, a_lat: float = 0.0) -> list[float]:
+@jit
+def _kinematic_rhs(x, us, ua, p):
     """CommonRoad's kinematic single track about the centre of gravity (+ its beta, yaw-rate rates)."""
-    lwb, lr = p.wheelbase, p.cg_to_rear
+    lwb, lr = p[0], p[1]
     d, v, psi, slip = x[2], x[3], x[4], x[6]
     beta = math.atan(math.tan(d) * lr / lwb)
     cos_d = math.cos(d)
@@ -67,18 +79,12 @@ def _kinematic_rhs(x, us, ua, p: VehicleParams, a_lat: float = 0.0) -> list[floa
     dd_psi = (
         ua * math.cos(slip) * tan_d - v * math.sin(slip) * d_beta * tan_d + v * math.cos(slip) * us / cos_d**2
     ) / lwb
-    return [
-        v * math.cos(beta + psi),
-        v * math.sin(beta + psi),
-        us,
-        ua,
-        v * math.cos(beta) * tan_d / lwb,
-        dd_psi,
-        d_beta,
-    ]
+    return (v * math.cos(beta + psi), v * math.sin(beta + psi), us, ua, v * math.cos(beta) * tan_d / lwb, dd_psi,
+            d_beta)
 
 
-def _dynamic_rhs(x, us, ua, p: VehicleParams, a_lat: float = 0.0) -> list[float]:
+@jit
+def _dynamic_rhs(x, us, ua, p, a_lat):
     """CommonRoad's single-track model with linear tyres (``vehicle_dynamics_st``).
 
     ``a_lat`` [m/s^2] is an external lateral acceleration on the body (g sin(bank) on a banked
@@ -87,8 +93,7 @@ def _dynamic_rhs(x, us, ua, p: VehicleParams, a_lat: float = 0.0) -> list[float]
     v = x[3]
     if abs(v) < KINEMATIC_BELOW:
         return _kinematic_rhs(x, us, ua, p)
-    mu, csf, csr = p.friction, p.cornering_front, p.cornering_rear
-    lf, lr, h, m, inertia = p.cg_to_front, p.cg_to_rear, p.cg_height, p.mass, p.yaw_inertia
+    lr, lf, mu, csf, csr, h, m, inertia = p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8]
     d, psi, r, beta = x[2], x[4], x[5], x[6]
     fz_f = G * lr - ua * h
     fz_r = G * lf + ua * h
@@ -105,7 +110,67 @@ def _dynamic_rhs(x, us, ua, p: VehicleParams, a_lat: float = 0.0) -> list[float]
         + kb / v * (csf * fz_f) * d
         + a_lat / v
     )
-    return [v * math.cos(beta + psi), v * math.sin(beta + psi), us, ua, r, dd_psi, d_beta]
+    return (v * math.cos(beta + psi), v * math.sin(beta + psi), us, ua, r, dd_psi, d_beta)
+
+
+@jit
+def _derivative(x, u_steer, u_acc, a_lat, dynamic, p):
+    us, ua = _constrain(x, u_steer, u_acc, p)
+    return _dynamic_rhs(x, us, ua, p, a_lat) if dynamic else _kinematic_rhs(x, us, ua, p)
+
+
+@jit
+def _wrap(a):
+    """``units.wrap_angle`` for one float, written out for the compiled step."""
+    if -math.pi < a <= math.pi:
+        return a
+    w = np.fmod(a + math.pi, 2.0 * math.pi)
+    w = w + 2.0 * math.pi if w < 0 else w
+    w -= math.pi
+    return math.pi if w <= -math.pi else w
+
+
+@jit
+def _rk4(x, u_steer, u_acc, dt, a_lat, dynamic, p):
+    """One RK4 step of length dt with the input held (sub-stepped where the dynamic model is stiff),
+    then the angle and speed limits, the kinematic slip and yaw rate, and the yaw wrapped."""
+    lwb, lr, lf, mu, csf, csr = p[0], p[1], p[2], p[3], p[4], p[5]
+    n = 1
+    if dynamic and x[3] >= KINEMATIC_BELOW:
+        # fastest lateral eigenvalue ~ g mu (C_Sf lr + C_Sr lf) / (L v); keep dt * lambda < 2 for RK4
+        lam = G * mu * (csf * lr + csr * lf)
+        lam /= lwb * x[3]
+        n = max(1, math.ceil(dt * lam / 2.0))
+    h = dt / n
+    half = 0.5 * h
+    sixth = h / 6.0
+    for _ in range(n):
+        k1 = _derivative(x, u_steer, u_acc, a_lat, dynamic, p)
+        x2 = (x[0] + half * k1[0], x[1] + half * k1[1], x[2] + half * k1[2], x[3] + half * k1[3],
+              x[4] + half * k1[4], x[5] + half * k1[5], x[6] + half * k1[6])
+        k2 = _derivative(x2, u_steer, u_acc, a_lat, dynamic, p)
+        x3 = (x[0] + half * k2[0], x[1] + half * k2[1], x[2] + half * k2[2], x[3] + half * k2[3],
+              x[4] + half * k2[4], x[5] + half * k2[5], x[6] + half * k2[6])
+        k3 = _derivative(x3, u_steer, u_acc, a_lat, dynamic, p)
+        x4 = (x[0] + h * k3[0], x[1] + h * k3[1], x[2] + h * k3[2], x[3] + h * k3[3],
+              x[4] + h * k3[4], x[5] + h * k3[5], x[6] + h * k3[6])
+        k4 = _derivative(x4, u_steer, u_acc, a_lat, dynamic, p)
+        x = (x[0] + sixth * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0]),
+             x[1] + sixth * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1]),
+             x[2] + sixth * (k1[2] + 2 * k2[2] + 2 * k3[2] + k4[2]),
+             x[3] + sixth * (k1[3] + 2 * k2[3] + 2 * k3[3] + k4[3]),
+             x[4] + sixth * (k1[4] + 2 * k2[4] + 2 * k3[4] + k4[4]),
+             x[5] + sixth * (k1[5] + 2 * k2[5] + 2 * k3[5] + k4[5]),
+             x[6] + sixth * (k1[6] + 2 * k2[6] + 2 * k3[6] + k4[6]))
+    max_steer = p[9]
+    steer = min(max(x[2], -max_steer), max_steer)
+    v = max(x[3], 0.0)
+    yaw_rate, slip = x[5], x[6]
+    if not dynamic or v < KINEMATIC_BELOW:
+        # kinematic: slip and yaw rate are algebraic in the steering angle
+        slip = math.atan(math.tan(steer) * lr / lwb)
+        yaw_rate = v * math.cos(slip) * math.tan(steer) / lwb
+    return (x[0], x[1], steer, v, _wrap(x[4]), yaw_rate, slip)
 
 
 @dataclass
@@ -118,44 +183,17 @@ class VehicleModel:
     def __post_init__(self):
         if self.kind not in ("kinematic", "dynamic"):
             raise ValueError(f"vehicle model kind must be 'kinematic' or 'dynamic', got {self.kind!r}")
-        self._rhs = _dynamic_rhs if self.kind == "dynamic" else _kinematic_rhs
+        self._dynamic = self.kind == "dynamic"
+        self._p = model_params(self.params)
 
     def rhs(self, x: list[float], u_steer: float, u_acc: float, a_lat: float = 0.0) -> list[float]:
-        us, ua = _constrain(x, u_steer, u_acc, self.params)
-        return self._rhs(x, us, ua, self.params, a_lat)
-
-    def _substeps(self, v: float, dt: float) -> int:
-        if self.kind == "kinematic" or v < KINEMATIC_BELOW:
-            return 1
-        p = self.params
-        # fastest lateral eigenvalue ~ g mu (C_Sf lr + C_Sr lf) / (L v); keep dt * lambda < 2 for RK4
-        lam = G * p.friction * (p.cornering_front * p.cg_to_rear + p.cornering_rear * p.cg_to_front)
-        lam /= p.wheelbase * v
-        return max(1, math.ceil(dt * lam / 2.0))
+        return list(_derivative(tuple(map(float, x)), float(u_steer), float(u_acc), float(a_lat), self._dynamic,
+                                self._p))
 
     def step(self, x: list[float], u_steer: float, u_acc: float, dt: float, a_lat: float = 0.0) -> list[float]:
         """One RK4 step of length dt [s] with the input held; returns the new state."""
-        n = self._substeps(x[Idx.v], dt)
-        h = dt / n
-        for _ in range(n):
-            k1 = self.rhs(x, u_steer, u_acc, a_lat)
-            k2 = self.rhs([a + 0.5 * h * b for a, b in zip(x, k1, strict=True)], u_steer, u_acc, a_lat)
-            k3 = self.rhs([a + 0.5 * h * b for a, b in zip(x, k2, strict=True)], u_steer, u_acc, a_lat)
-            k4 = self.rhs([a + h * b for a, b in zip(x, k3, strict=True)], u_steer, u_acc, a_lat)
-            x = [
-                a + h / 6.0 * (b1 + 2 * b2 + 2 * b3 + b4)
-                for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4, strict=True)
-            ]
-        p = self.params
-        x[Idx.steer] = min(max(x[Idx.steer], -p.max_steer), p.max_steer)
-        x[Idx.v] = max(x[Idx.v], 0.0)
-        if self.kind == "kinematic" or x[Idx.v] < KINEMATIC_BELOW:
-            # kinematic: slip and yaw rate are algebraic in the steering angle
-            d = x[Idx.steer]
-            x[Idx.slip] = math.atan(math.tan(d) * p.cg_to_rear / p.wheelbase)
-            x[Idx.yaw_rate] = x[Idx.v] * math.cos(x[Idx.slip]) * math.tan(d) / p.wheelbase
-        x[Idx.yaw] = wrap_angle(x[Idx.yaw])
-        return x
+        return list(_rk4(tuple(map(float, x)), float(u_steer), float(u_acc), float(dt), float(a_lat), self._dynamic,
+                         self._p))
 
     # --- conversions between the CoG state vector and the rear-axle VehicleState ---
     def initial(self, x_rear: float, y_rear: float, yaw: float, v: float, steer: float = 0.0) -> list[float]:

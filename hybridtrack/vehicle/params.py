@@ -86,6 +86,12 @@ class VehicleParams:
         g = 9.81
         return (1.0 / self.cornering_front - 1.0 / self.cornering_rear) / (self.friction * g)
 
+    @property
+    def rear_slip_gain(self) -> float:
+        """[rad / (m/s^2)] the rear axle's slip angle per lateral acceleration (linear tyres): its course
+        is the yaw less this times a_y, so dead reckoning along the yaw alone would drift in curves."""
+        return 1.0 / (self.friction * 9.81 * self.cornering_rear)
+
     def footprint(self) -> tuple[tuple[float, float], ...]:
         """The body's four corners in the vehicle frame: front-left, front-right, rear-right, rear-left."""
         half = self.width / 2.0

@@ -28,10 +28,11 @@ class SpeedController:
         for i in range(len(out) - 2, -1, -1):
             out[i] = min(out[i], out[i + 1] + step)
         self.profile = np.sqrt(out)
+        self._profile = self.profile.tolist()  # read every tick: a list is faster to index
 
     def target(self, s: float) -> float:
-        i = int(np.clip(round(s / SAMPLE_SPACING), 0, len(self.profile) - 1))
-        return float(self.profile[i])
+        i, last = round(s / SAMPLE_SPACING), len(self._profile) - 1
+        return self._profile[0 if i < 0 else last if i > last else i]
 
     def accel(self, s: float, v: float) -> float:
         a = (self.target(s) - v) / self.p.time_constant

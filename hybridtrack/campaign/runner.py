@@ -1,0 +1,169 @@
+"""Robustness campaigns: every tracker on every road and noise seed, as the bench does (the
+reference drives once with every other tracker in shadow mode, then each tracker drives), spread
+over a process pool one drive at a time.
+
+Nothing is dropped: a file that does not load is reported by name (the others still run), and a
+run that crashes becomes an error record (``success`` false, ``error`` the exception).
+"""
+
+from __future__ import annotations
+
+import os
+import traceback
+from collections.abc import Callable
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from pathlib import Path
+
+from hybridtrack.campaign.failures import classify, clean, failure_fields, road_curves
+from hybridtrack.campaign.stats import REFERENCE, summarize_campaign
+from hybridtrack.errors import HybridtrackError, UnknownNameError
+from hybridtrack.maps.scenario import load_scenario
+from hybridtrack.metrics import METRIC_KEYS, summarize
+from hybridtrack.sim.simulator import simulate
+from hybridtrack.trackers.base import tracker_names
+
+SCENARIO_SUFFIXES = (".yaml", ".yml")
+
+
+class CampaignError(HybridtrackError):
+    """A campaign that cannot start: no roads, bad counts, unknown trackers."""
+
+
+def discover(folder: str | Path) -> list[Path]:
+    """The scenario files of a folder (``*.yaml``, ``*.yml``), sorted by name."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise CampaignError(f"{folder} is not a directory of scenario files")
+    files = sorted(p for p in folder.iterdir() if p.suffix in SCENARIO_SUFFIXES and p.is_file())
+    if not files:
+        raise CampaignError(f"{folder} holds no scenario files (*.yaml, *.yml)")
+    return files
+
+
+def _error_record(scenario: str, file: str, tracker: str, seed: int, error: str) -> dict:
+    rec = dict.fromkeys(METRIC_KEYS)
+    rec.update({"scenario": scenario, "tracker": tracker, "seed": seed, "success": False, "file": file,
+                "failure_reason": f"error: {error}", "error": error, "failed_at_m": None})
+    rec["cause"] = "error"
+    return rec
+
+
+def _error_text(exc: BaseException) -> str:
+    where = traceback.extract_tb(exc.__traceback__)[-1] if exc.__traceback__ else None
+    at = f" (at {Path(where.filename).name}:{where.lineno})" if where else ""
+    return f"{type(exc).__name__}: {exc}{at}"
+
+
+def run_drive(file: str, trackers: list[str], seed: int, perception: str = "oracle", keep: bool = False) -> dict:
+    """One road with one noise seed: the reference (every other tracker in its shadow), then each
+    tracker. Returns {"road", "records"} (and "results", the SimResults, with ``keep``), or
+    {"file", "broken"} when the file does not load."""
+    try:
+        sc = load_scenario(file)
+    except HybridtrackError as exc:
+        return {"file": file, "broken": str(exc)}
+    road = {"file": file, "scenario": sc.name, "length_m": sc.hdmap.length, "curves": road_curves(sc)}
+    try:
+        ref = simulate(sc, REFERENCE, seed, perception=perception, shadows=[t for t in trackers if t != REFERENCE])
+    except Exception as exc:  # noqa: BLE001 - a crash inside a campaign is a record, never a lost run
+        err = f"in the reference run: {_error_text(exc)}"
+        return {"road": road, "records": [_error_record(sc.name, file, t, seed, err) for t in trackers]}
+    records, results = [], {}
+    for t in trackers:
+        try:
+            res = ref if t == REFERENCE else simulate(sc, t, seed, perception=perception)
+            rec = summarize(res, ref, ref.shadows.get(t))
+            rec["file"] = file
+            if not rec["success"]:
+                rec["failure"] = failure_fields(res)
+                rec["cause"] = classify(rec)
+            if keep:
+                results[t] = res
+        except Exception as exc:  # noqa: BLE001
+            rec = _error_record(sc.name, file, t, seed, _error_text(exc))
+        records.append(clean(rec))
+    out = {"road": road, "records": records}
+    if keep:
+        out["results"] = results
+    return out
+
+
+def _task(args) -> dict:
+    return run_drive(*args)
+
+
+def check_counts(**counts: int) -> None:
+    for name, value in counts.items():
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise CampaignError(f"--{name} must be at least 1, got {value!r}")
+
+
+def run_campaign(files: list[str | Path], trackers: list[str] | None = None, seeds: list[int] | None = None,
+                 workers: int | None = None, perception: str = "oracle",
+                 progress: Callable[[int, int, str], None] | None = None) -> dict:
+    """Every tracker on every (file, seed). Returns {"runs", "summary", "roads", "broken"}:
+    ``runs`` in (file, seed, tracker) order, ``broken`` the files that did not load, by name."""
+    trackers = list(trackers or tracker_names())
+    seeds = list(seeds if seeds is not None else [0])
+    if not files:
+        raise CampaignError("a campaign needs at least one scenario file")
+    if not seeds:
+        raise CampaignError("a campaign needs at least one noise seed")
+    for s in seeds:
+        if isinstance(s, bool) or not isinstance(s, int) or s < 0:
+            raise CampaignError(f"noise seeds must be non-negative integers, got {s!r}")
+    valid = tracker_names()
+    for t in trackers:
+        if t not in valid:
+            raise UnknownNameError("tracker", t, valid)
+    if REFERENCE not in trackers:
+        trackers = [REFERENCE, *trackers]  # every run is judged against it
+    workers = workers if workers is not None else min(2, os.cpu_count() or 1)
+    check_counts(workers=workers)
+    files = [str(f) for f in files]
+    tasks = [(f, trackers, s, perception) for f in files for s in seeds]
+    total = len(tasks) * len(trackers)
+    done = 0
+    outputs: dict[int, dict] = {}
+
+    def collect(i: int, out: dict) -> None:
+        nonlocal done
+        outputs[i] = out
+        done += len(trackers)
+        if progress:
+            progress(done, total, Path(tasks[i][0]).stem + f" / seed {tasks[i][2]}")
+
+    if workers == 1:
+        for i, task in enumerate(tasks):
+            collect(i, _task(task))
+    else:
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            pending = {pool.submit(_task, task): i for i, task in enumerate(tasks)}
+            while pending:
+                finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for fut in finished:
+                    i = pending.pop(fut)
+                    try:
+                        out = fut.result()
+                    except Exception as exc:  # noqa: BLE001 - a worker that died: every run of the drive is an error
+                        f, _, s, _ = tasks[i]
+                        err = f"the worker process failed: {_error_text(exc)}"
+                        out = {"road": {"file": f, "scenario": Path(f).stem, "length_m": None, "curves": []},
+                               "records": [_error_record(Path(f).stem, f, t, s, err) for t in trackers]}
+                    collect(i, out)
+    runs, roads, broken = [], {}, {}
+    for i in range(len(tasks)):
+        out = outputs[i]
+        if "broken" in out:
+            broken[out["file"]] = out["broken"]
+            continue
+        roads.setdefault(out["road"]["file"], out["road"])
+        runs += out["records"]
+    summary = summarize_campaign(runs, trackers)
+    summary["trackers"] = trackers
+    summary["broken_files"] = [{"file": f, "error": e} for f, e in broken.items()]
+    summary["errors"] = sum(1 for r in runs if r.get("error"))
+    return {"runs": runs, "summary": summary, "roads": list(roads.values())}
+
+
+__all__ = ["CampaignError", "check_counts", "discover", "run_campaign", "run_drive"]

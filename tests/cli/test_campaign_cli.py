@@ -1,0 +1,101 @@
+import json
+import shutil
+from importlib import resources
+
+import pytest
+
+from hybridtrack.campaign import run_campaign
+from hybridtrack.trackers.base import _REGISTRY, SteeringCommand, register
+from tests.cli.test_cli import run_cli
+
+
+def _builtin(name, folder):
+    src = resources.files("hybridtrack.maps") / "scenarios" / f"{name}.yaml"
+    dst = folder / f"{name}.yaml"
+    dst.write_text(src.read_text())
+    return dst
+
+
+def test_roads_generate_writes_the_same_files_for_the_same_seed(tmp_path):
+    run_cli("roads", "generate", "--n", "2", "--seed", "1000", "--out", str(tmp_path / "a"), "--profile", "urban")
+    run_cli("roads", "generate", "--n", "2", "--seed", "1000", "--out", str(tmp_path / "b"), "--profile", "urban")
+    names = sorted(p.name for p in (tmp_path / "a").iterdir())
+    assert names == ["urban-01000.yaml", "urban-01001.yaml"]
+    assert all((tmp_path / "a" / n).read_text() == (tmp_path / "b" / n).read_text() for n in names)
+    out = tmp_path / "o.json"
+    run_cli("sim", str(tmp_path / "a" / names[0]), "--tracker", "reference", "--json", str(out))
+    assert json.loads(out.read_text())["success"] is True  # a generated road is drivable
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (("roads", "generate", "--n", "0", "--seed", "1", "--out", "{tmp}"), "--n must be at least 1"),
+    (("roads", "generate", "--n", "2", "--seed", "-5", "--out", "{tmp}"), "--seed must be a non-negative integer"),
+    (("roads", "generate", "--n", "2", "--seed", "1", "--out", "{tmp}", "--profile", "alpine"),
+     "valid road profiles: mixed, urban, rural"),
+    (("campaign", "{tmp}"), "holds no scenario files"),
+    (("campaign", "{tmp}", "--generate", "3"), "not both"),
+    (("campaign",), "give a folder of scenario files or --generate N"),
+    (("campaign", "--generate", "0"), "--generate must be at least 1"),
+    (("campaign", "--generate", "2", "--seed", "-1"), "--seed must be a non-negative integer"),
+    (("campaign", "--generate", "2", "--workers", "0"), "--workers must be at least 1"),
+    (("campaign", "--generate", "2", "--seeds", "0"), "--seeds must be at least 1"),
+    (("campaign", "--generate", "2", "--tracker", "magic"), "valid trackers"),
+    (("sim", "straight", "--seed", "-5"), "--seed must be a non-negative integer"),
+    (("bench", "--workers", "0"), "--workers must be at least 1"),
+])
+def test_bad_campaign_input_is_a_clear_error(tmp_path, args, message):
+    proc = run_cli(*(a.replace("{tmp}", str(tmp_path)) for a in args), check=False)
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert message in " ".join(proc.stderr.split())
+    assert "Traceback" not in proc.stderr + proc.stdout
+
+
+@pytest.mark.slow
+def test_campaign_on_a_folder_reports_broken_files_and_writes_json_and_plots(tmp_path):
+    roads = tmp_path / "roads"
+    roads.mkdir()
+    _builtin("straight", roads)
+    _builtin("junctions", roads)
+    (roads / "broken.yaml").write_text("name: broken\nroad: [\n")
+    out, report = tmp_path / "c.json", tmp_path / "report"
+    proc = run_cli("campaign", str(roads), "--tracker", "pp-gps", "--tracker", "hybrid", "--json", str(out),
+                   "--report", str(report))
+    assert "broken file" in proc.stdout and "broken.yaml" in proc.stdout and "not valid YAML" in proc.stdout
+    data = json.loads(out.read_text())
+    assert {(r["scenario"], r["tracker"]) for r in data["runs"]} == {
+        (s, t) for s in ("straight", "junctions") for t in ("reference", "pp-gps", "hybrid")}
+    s = data["summary"]
+    for t in ("reference", "pp-gps", "hybrid"):
+        assert {"runs", "successes", "success_rate", "wilson95"} <= set(s[t]) and s[t]["runs"] == 2
+    assert s["hybrid"]["successes"] == 2 and s["best_single"]["hybrid"]["missed"] == []
+    assert [b["file"] for b in s["broken_files"]] == [str(roads / "broken.yaml")]
+    assert (report / "success_rates.png").stat().st_size > 10_000
+    assert (report / "curvature_speed.png").stat().st_size > 10_000
+    assert "Best single tracker bound" in proc.stdout and "Failure causes" in proc.stdout
+
+
+class _Crash:
+    name, rate_hz, needs = "crash-test", 10.0, frozenset()
+
+    def reset(self, steer=0.0):
+        pass
+
+    def command(self, obs):
+        if obs.t > 1.0:
+            raise ZeroDivisionError("a bug in a user's tracker")
+        return SteeringCommand(0.0, self.name)
+
+
+def test_a_run_that_crashes_is_an_error_record_not_a_lost_run(tmp_path):
+    register("crash-test")(lambda vehicle, scenario: _Crash())
+    try:
+        f = _builtin("straight", tmp_path)
+        out = run_campaign([f], ["reference", "crash-test", "pp-gps"], [0], workers=1)
+    finally:
+        _REGISTRY.pop("crash-test")
+    crash = next(r for r in out["runs"] if r["tracker"] == "crash-test")
+    assert crash["success"] is False and crash["cause"] == "error"
+    assert "ZeroDivisionError: a bug in a user's tracker" in crash["error"]
+    assert out["summary"]["errors"] == 1 and out["summary"]["crash-test"]["errors"] == 1
+    assert next(r for r in out["runs"] if r["tracker"] == "pp-gps")["success"] is True
+    shutil.rmtree(tmp_path, ignore_errors=True)

@@ -1,0 +1,198 @@
+"""The observer's foresight (preview.py), dead reckoning, and the hybrid's choice on constructed inputs."""
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+import yaml
+
+from hybridtrack.errors import ObservationError
+from hybridtrack.maps.scenario import load_scenario
+from hybridtrack.observer.hybrid import IMPROVED, Hybrid
+from hybridtrack.observer.preview import Preview
+from hybridtrack.sensors.imu import ImuSample
+from hybridtrack.sensors.nmea import GnssFix
+from hybridtrack.trackers.base import Observation
+from hybridtrack.trackers.localization import DeadReckoning, LocalizationParams, gnss_pose
+from hybridtrack.vehicle.params import IONIQ_ELECTRIC_2020 as V
+
+
+def _road(tmp_path, name, road, kmh, width=3.5, same=1, opposing=1):
+    data = {"name": name, "origin": {"lat": 35.70, "lon": 128.45, "heading_deg": 0.0},
+            "lanes": {"width": width, "same_direction": same, "opposing": opposing, "ego": 1},
+            "road": road, "speed": [{"from": 0, "kmh": kmh}]}
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return load_scenario(path)
+
+
+def _curve(radius):
+    return [{"type": "straight", "length": 80}, {"type": "arc", "radius": radius, "angle_deg": 90, "turn": "left"},
+            {"type": "straight", "length": 80}]
+
+
+def test_preview_foresees_look_ahead_trackers_leaving_a_tight_curve_at_speed(tmp_path):
+    sc = _road(tmp_path, "tight", _curve(30.0), 38)  # R 30 m at 38 km/h: 3.7 m/s^2, a step into the arc
+    pv = Preview(sc.hdmap, V, sc.bank)
+    entry = 80.0
+    for name in ("pp-vision", "pp-gps"):
+        assert pv.fail_distance(name, entry - 20.0, 0.1) < 20.0 + 30.0 * math.pi / 2  # leaves it within the arc
+    assert pv.fail_distance("stanley-gps", 0.0, 0.1) == math.inf  # Stanley holds it (as the paper's roundabout)
+
+
+def test_preview_keeps_every_tracker_on_a_gentle_road(tmp_path):
+    sc = _road(tmp_path, "gentle", _curve(300.0), 40)
+    pv = Preview(sc.hdmap, V, sc.bank)
+    for name in ("pp-vision", "pp-gps", "stanley-gps"):
+        assert pv.fail_distance(name, 0.0, 0.1) == math.inf
+        assert np.nanmin(pv.room[name]) > 0.3
+
+
+def test_preview_foresees_stanley_oscillating_on_a_fast_straight_not_a_slow_one(tmp_path):
+    road = [{"type": "straight", "length": 600}]
+    fast = Preview(_road(tmp_path, "fast", road, 90, width=3.0).hdmap, V, trackers=("stanley-gps",))
+    slow = Preview(_road(tmp_path, "slow", road, 30, width=3.0).hdmap, V, trackers=("stanley-gps",))
+    assert fast.fail_distance("stanley-gps", 0.0, 0.1) < math.inf
+    assert slow.fail_distance("stanley-gps", 0.0, 0.1) == math.inf
+
+
+def test_fail_distance_counts_to_the_first_station_below_the_threshold(tmp_path):
+    sc = _road(tmp_path, "fd", _curve(300.0), 40)
+    pv = Preview(sc.hdmap, V, sc.bank, trackers=("pp-gps",))
+    pv.room["pp-gps"][:] = 1.0
+    pv.room["pp-gps"][150] = 0.05
+    pv._next_bad.clear()
+    assert pv.fail_distance("pp-gps", 100.0, 0.1) == 50.0
+    assert pv.fail_distance("pp-gps", 150.0, 0.1) == 0.0
+    assert pv.fail_distance("pp-gps", 151.0, 0.1) == math.inf
+
+
+# --- dead reckoning on constructed observations ---
+
+def _straight_map(tmp_path):
+    return _road(tmp_path, "dr", [{"type": "straight", "length": 400}], 36)
+
+
+def _obs(t, x, y, yaw, v, gnss_ok=True, lanes=None, imu_yaw=None):
+    ax, ay = x + math.cos(yaw) * V.gnss_x, y + math.sin(yaw) * V.gnss_x
+    fix = GnssFix(time_of_day=t, lat=35.7, lon=128.45, quality=4 if gnss_ok else 1, hdop=0.8 if gnss_ok else 5.0,
+                  satellites=12, stamp=t, utm=(ax, ay))
+    imu = ImuSample(stamp=t, yaw=yaw if imu_yaw is None else imu_yaw, yaw_rate=0.0)
+    return Observation(t=t, speed=v, gnss=fix, imu=imu, lanes=lanes)
+
+
+def _lanes(stamp, offset):
+    return SimpleNamespace(stamp=stamp, offset_at_vehicle=offset, source="both", path=np.zeros((31, 2)),
+                           lane_reliability=1)
+
+
+def test_dead_reckoning_is_the_gnss_pose_while_gps_is_reliable_then_carries_on(tmp_path):
+    sc = _straight_map(tmp_path)
+    r = sc.hdmap.route
+    x0, y0, yaw = float(r.x[0]), float(r.y[0]), float(r.yaw[0])
+    dr = DeadReckoning(sc.hdmap, V.gnss_x, sc.utm_zone, V.rear_slip_gain)
+    v, dt = 10.0, 0.05
+    for k in range(40):  # 2 s of RTK fixed
+        t = k * dt
+        obs = _obs(t, x0 + v * t * math.cos(yaw), y0 + v * t * math.sin(yaw), yaw, v)
+        dr.update(obs, True, False)
+        assert dr.source == "gnss" and dr.pose(obs) == gnss_pose(obs, V.gnss_x, sc.utm_zone, LocalizationParams())
+    sigmas = []
+    for k in range(40, 240):  # 10 s (100 m) without GNSS, no lanes
+        t = k * dt
+        obs = _obs(t, x0 + v * t * math.cos(yaw), y0 + v * t * math.sin(yaw), yaw, v, gnss_ok=False)
+        dr.update(obs, False, False)
+        sigmas.append(dr.sigma)
+    pose = dr.pose(obs)
+    truth = (x0 + v * t * math.cos(yaw), y0 + v * t * math.sin(yaw))
+    assert dr.source == "dead reckoning" and dr.trusted
+    assert math.hypot(pose.x - truth[0], pose.y - truth[1]) < 0.05  # a perfect IMU and odometry: no drift
+    assert all(b >= a for a, b in zip(sigmas, sigmas[1:], strict=False))  # uncertainty only grows
+    assert sigmas[-1] > 3 * sigmas[0]
+
+
+def test_dead_reckoning_loses_trust_and_says_why(tmp_path):
+    sc = _straight_map(tmp_path)
+    r = sc.hdmap.route
+    x0, y0, yaw = float(r.x[0]), float(r.y[0]), float(r.yaw[0])
+    dr = DeadReckoning(sc.hdmap, V.gnss_x, sc.utm_zone, V.rear_slip_gain)
+    dr.update(_obs(0.0, x0, y0, yaw, 10.0), True, False)
+    t, obs = 0.0, None
+    while dr.trusted and t < 200.0:
+        t += 0.05
+        obs = _obs(t, x0 + 10 * t * math.cos(yaw), y0 + 10 * t * math.sin(yaw), yaw, 10.0, gnss_ok=False)
+        dr.update(obs, False, False)
+    assert not dr.trusted and t < 200.0
+    with pytest.raises(ObservationError, match="dead-reckoned pose not trusted"):
+        dr.pose(obs)
+
+
+def test_vision_corrects_the_lateral_drift_and_an_outlier_is_not_believed(tmp_path):
+    sc = _straight_map(tmp_path)
+    r = sc.hdmap.route
+    x0, y0, yaw = float(r.x[0]), float(r.y[0]), float(r.yaw[0])
+    dr = DeadReckoning(sc.hdmap, V.gnss_x, sc.utm_zone, V.rear_slip_gain)
+    dr.update(_obs(0.0, x0, y0, yaw, 10.0), True, False)
+    bias = math.radians(0.5)  # the IMU reads 0.5 deg too far left: the dead-reckoned pose drifts left
+    t = 0.0
+    for _ in range(600):
+        t += 0.05
+        truth = (x0 + 10 * t * math.cos(yaw), y0 + 10 * t * math.sin(yaw))
+        obs = _obs(t, *truth, yaw, 10.0, gnss_ok=False, lanes=_lanes(t, 0.0), imu_yaw=yaw + bias)
+        dr.update(obs, False, True)  # the car is centred in its lane: the vision offset is 0
+    pose = dr.pose(obs)
+    across = -(pose.x - truth[0]) * math.sin(yaw) + (pose.y - truth[1]) * math.cos(yaw)
+    assert abs(across) < 0.05  # 300 m at 0.5 deg would be 2.6 m without the vision path
+    assert dr.trusted
+    before = (dr.z[0], dr.z[1])
+    dr.update(_obs(t + 0.05, *truth, yaw, 10.0, gnss_ok=False, lanes=_lanes(t + 0.05, 1.5)), False, True)
+    assert math.hypot(dr.z[0] - before[0], dr.z[1] - before[1]) < 0.6  # a 1.5 m jump is gated out
+
+
+# --- the hybrid's choice ---
+
+class _StubPreview:
+    """Fail distances set by hand (the hybrid reads fail_distance, room_ahead and p)."""
+
+    def __init__(self, distances):
+        self.d = distances
+        self.p = SimpleNamespace(min_ahead=15.0, horizon=2.5)
+
+    def fail_distance(self, name, s, room_min):
+        return self.d[name]
+
+    def room_ahead(self, name, s):
+        return 1.0 if self.d[name] == math.inf else 0.0
+
+
+def _hybrid(distances, s=50.0):
+    h = Hybrid("hybrid", V, load_scenario("straight"), IMPROVED)
+    h.preview = _StubPreview(distances)
+    h.trackers["pp-gps"].client.s = s
+    h._v = 10.0
+    return h
+
+
+def test_the_table_choice_stands_while_it_is_predicted_to_hold():
+    h = _hybrid({"pp-vision": math.inf, "pp-gps": 5.0, "stanley-gps": math.inf})
+    assert h._choose(True, False, False, True)[0] == "pp-vision"
+
+
+def test_a_tracker_predicted_to_fail_gives_way_to_the_one_that_lasts_longest():
+    h = _hybrid({"pp-vision": 10.0, "pp-gps": 20.0, "stanley-gps": math.inf})
+    wanted, why = h._choose(True, False, False, True)
+    assert wanted == "stanley-gps" and "pp-vision leaves its lane in 10 m" in why
+
+
+def test_without_gps_or_trusted_dead_reckoning_only_pp_vision_is_usable():
+    h = _hybrid({"pp-vision": 10.0, "pp-gps": math.inf, "stanley-gps": math.inf})
+    assert h._choose(False, False, False, True)[0] == "pp-vision"
+    assert h._choose(False, True, False, True)[0] in ("pp-gps", "stanley-gps")  # dead reckoning stands in
+
+
+def test_dead_reckoning_stands_in_for_gps_where_the_vision_path_is_lost():
+    h = _hybrid({"pp-vision": math.inf, "pp-gps": math.inf, "stanley-gps": math.inf})
+    wanted, why = h._choose(False, True, False, False)
+    assert wanted == "pp-gps" and "dead-reckoning" in why
+    assert h._choose(False, True, True, False)[0] == "stanley-gps"  # complex road ahead
