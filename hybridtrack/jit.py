@@ -23,7 +23,8 @@ def jit(fn: Callable) -> Callable:
 
     @functools.wraps(fn)
     def call(*args):
-        return _compiled(call)(*args)
+        d = call.dispatcher
+        return (d if d is not None else _compiled(call))(*args)
 
     call.py = fn
     call.dispatcher = None
@@ -39,5 +40,7 @@ def _compiled(wrapper: Callable):
             dep = names.get(name)
             if hasattr(dep, "dispatcher") and hasattr(dep, "py"):
                 names[name] = _compiled(dep)
-        wrapper.dispatcher = njit(cache=True)(wrapper.py)
+        dispatcher = njit(cache=True)(wrapper.py)
+        dispatcher.py, dispatcher.dispatcher = wrapper.py, dispatcher  # it may stand in for the wrapper
+        wrapper.dispatcher = dispatcher
     return wrapper.dispatcher

@@ -92,6 +92,7 @@ def plot_curvature_speed(runs: list[dict], roads: list[dict], trackers: list[str
         ax.set_xlabel("curvature [1/m]")
         if j == 0:
             ax.set_ylabel("speed squared [m2/s2]")
+        if len(passed) or len(failed):
             ax.legend(fontsize=7, loc="lower left")
         # share of curves passed per band of v^2 kappa
         demand_p = passed[:, 0] * passed[:, 1] if len(passed) else np.zeros(0)

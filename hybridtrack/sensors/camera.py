@@ -127,7 +127,7 @@ class OracleSegmenter:
 
     def __init__(self, camera: CameraModel, hdmap: HDMap, faults: CameraFaults | None = None,
                  rng: np.random.Generator | None = None, paint_width: float = 0.15, min_px: float = 5.0,
-                 max_range: float = 60.0):
+                 max_range: float = 60.0, reuse_image: bool = False):
         self.camera = camera
         self.hdmap = hdmap
         self.faults = faults or CameraFaults.none()
@@ -138,6 +138,9 @@ class OracleSegmenter:
         self.min_px = min_px  # [px] thinnest line drawn (the network's output is never thinner)
         self.max_range = max_range  # [m]
         self._painted = [b.painted() for b in hdmap.boundaries]
+        # one image, cleared and drawn again every frame (valid until the next render): for a caller that
+        # processes each frame before asking for the next, as the simulator does; no fresh pages to fault in
+        self._image = np.zeros((camera.height, camera.width), dtype=np.uint8) if reuse_image else None
 
     def labels_for(self, s: float, lateral: float) -> dict[int, int]:
         """Boundary index -> CULane label (1..4) for a vehicle at station s, offset ``lateral``."""
@@ -160,20 +163,17 @@ class OracleSegmenter:
         cam = self.camera
         if self.rng is not None and self.rng.random() < self.faults.dropout:
             return LaneFrame(stamp=t, labels=None, lines_visible=0)
-        img = np.zeros((cam.height, cam.width), dtype=np.uint8)
+        if self._image is None:
+            img = np.zeros((cam.height, cam.width), dtype=np.uint8)
+        else:
+            img = self._image
+            img.fill(0)
         c, sn = math.cos(yaw), math.sin(yaw)
         lines = []  # (label, ground outline points, points per painted run) of every line in view
         for i, label in self.labels_for(s, lateral).items():
             b = self.hdmap.boundaries[i]
-            lo, hi = np.searchsorted(b.s, [s - 2.0, s + self.max_range])
-            if hi - lo < 2:
-                continue
-            dx, dy = b.points[lo:hi, 0] - x, b.points[lo:hi, 1] - y
-            vx, vy = c * dx + sn * dy, -sn * dx + c * dy
-            paint = self._painted[i][lo:hi] & (vx > cam.x + 1.0)
-            if not paint.any():
-                continue
-            ground, counts = _strip_outline(vx, vy, paint, 5, self.paint_width, self.min_px, cam.x, cam.fx)
+            ground, counts = _line_outline(b.points, b.s, self._painted[i], s - 2.0, s + self.max_range, x, y, c, sn,
+                                           cam.x + 1.0, self.paint_width, self.min_px, cam.x, cam.fx)
             if len(counts):
                 lines.append((label, ground, counts))
         visible = set()
@@ -244,6 +244,23 @@ def _polygon_vertices(uv, counts):
         keep[r] = ok
         start += k
     return verts, keep
+
+
+@jit
+def _line_outline(points, stations, painted, s_from, s_to, x, y, c, sn, min_x, paint_width, min_px, cam_x, fx):
+    """``_strip_outline`` of the stretch of a line between two stations, moved into the vehicle frame
+    of a rear axle at (x, y) with heading (cos, sin) = (c, sn); paint nearer than ``min_x`` is not seen."""
+    lo, hi = np.searchsorted(stations, s_from), np.searchsorted(stations, s_to)
+    n = hi - lo
+    vx, vy = np.empty(max(n, 0)), np.empty(max(n, 0))
+    paint = np.zeros(max(n, 0), dtype=np.bool_)
+    for k in range(n):
+        dx, dy = points[lo + k, 0] - x, points[lo + k, 1] - y
+        vx[k], vy[k] = c * dx + sn * dy, -sn * dx + c * dy
+        paint[k] = painted[lo + k] and vx[k] > min_x
+    if n < 2:
+        return np.empty((0, 2)), np.empty(0, dtype=np.int64)
+    return _strip_outline(vx, vy, paint, 5, paint_width, min_px, cam_x, fx)
 
 
 @jit

@@ -91,8 +91,8 @@ def simulate(scenario: Scenario | str, tracker: str | Tracker, seed: int = 0, *,
     camera = CameraModel.from_vehicle(vehicle)
     oracle = None
     if use_camera:
-        oracle = (OracleSegmenter(camera, hdmap, cfg.camera_faults, rng_cam) if perception == "oracle"
-                  else RgbCamera(hdmap, cfg.camera_faults, rng_cam))
+        oracle = (OracleSegmenter(camera, hdmap, cfg.camera_faults, rng_cam, reuse_image=True) if perception == "oracle"
+                  else RgbCamera(hdmap, cfg.camera_faults, rng_cam))  # (each frame is processed before the next)
 
     # initial pose from the start spec
     st0 = sc.start
@@ -164,8 +164,15 @@ def simulate(scenario: Scenario | str, tracker: str | Tracker, seed: int = 0, *,
             heapq.heappush(queue, (t + cfg.gnss.latency, seq, "gnss", lines))
             seq += 1
         if use_camera and tick % cfg.camera_every == 0:
+            # the frame is processed now, while its image is hot in the cache, and its result delivered
+            # after the latency: the same results in the same order as processing it on arrival
             frame = oracle.render(t, state.x, state.y, state.yaw, proj.s, proj.lateral)
-            heapq.heappush(queue, (t + cfg.camera_latency, seq, "camera", frame))
+            if frame.dropped:
+                measured = None
+            else:
+                t_lanes = time.perf_counter()
+                measured = (lane_pipeline(frame), (time.perf_counter() - t_lanes) * 1e3)
+            heapq.heappush(queue, (t + cfg.camera_latency, seq, "camera", measured))
             seq += 1
         while queue and queue[0][0] <= t + 1e-9:
             _, _, kind, payload = heapq.heappop(queue)
@@ -180,10 +187,9 @@ def simulate(scenario: Scenario | str, tracker: str | Tracker, seed: int = 0, *,
                     if fix is not None:  # the vehicle's GNSS driver: stamp and UTM, once per fix
                         utm = fix_to_utm(fix, sc.utm_zone) if fix.has_position else None
                         latest_fix = replace(fix, stamp=sim_time_of(fix), utm=utm)
-            elif not payload.dropped:
-                t_lanes = time.perf_counter()
-                latest_lanes = lane_pipeline(payload)
-                perception_ms.append((time.perf_counter() - t_lanes) * 1e3)
+            elif payload is not None:
+                latest_lanes = payload[0]
+                perception_ms.append(payload[1])
                 lane_results.append(latest_lanes)
                 lane_arrivals.append(t)
             else:

@@ -89,3 +89,24 @@ def test_markings_follow_the_zones():
     assert np.all(right.marking[mouth] == 0) and np.all(right.marking[~mouth] == 1)
     centre = next(b for b in hd.boundaries if b.kind == "center")
     assert np.all(centre.marking[(centre.s >= 135) & (centre.s < 160)] == 0)
+
+
+def test_corridor_excess_equals_the_corners_projected_one_by_one():
+    import math
+
+    from hybridtrack.vehicle.params import IONIQ_ELECTRIC_2020
+
+    fp = np.array(IONIQ_ELECTRIC_2020.footprint())
+    rng = np.random.default_rng(4)
+    for name in ("roundabout", "intersection"):
+        hd = load_scenario(name).hdmap
+        r = hd.route
+        for _ in range(500):
+            i = int(rng.integers(0, len(r.s)))
+            lat, yaw = rng.uniform(-4, 4), float(r.yaw[i]) + rng.uniform(-0.6, 0.6)
+            x, y = r.x[i] - lat * math.sin(r.yaw[i]), r.y[i] + lat * math.cos(r.yaw[i])
+            c, sn = math.cos(yaw), math.sin(yaw)
+            corners = np.column_stack([x + c * fp[:, 0] - sn * fp[:, 1], y + sn * fp[:, 0] + c * fp[:, 1]])
+            _, clat, ci = hd.project_many(corners, np.full(4, r.s[i]))
+            expected = ((clat - hd.corridor_left[ci]).max(), (-clat - hd.corridor_right[ci]).max())
+            assert hd.corridor_excess(x, y, yaw, fp, r.s[i]) == expected

@@ -80,3 +80,26 @@ def test_oracle_leaves_out_absent_markings_and_applies_seeded_faults():
     assert 3 <= dropped <= 17
     with pytest.raises(ValueError, match="seeded"):
         OracleSegmenter(CAM, hd, faults)
+
+
+def test_the_compiled_line_outlines_equal_their_python_and_the_polygons_keep_their_order():
+    from hybridtrack.sensors.camera import _polygon_vertices, _strip_outline
+
+    rng = np.random.default_rng(7)
+    for _ in range(50):
+        n = 400
+        vx = np.cumsum(rng.uniform(0.05, 0.15, n))
+        vy = np.cumsum(rng.normal(0.0, 0.01, n))
+        paint = rng.random(n) < 0.7
+        a = _strip_outline(vx, vy, paint, 5, 0.15, 5.0, 1.47, 820.0)
+        b = _strip_outline.py(vx, vy, paint, 5, 0.15, 5.0, 1.47, 820.0)
+        assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
+        uv = np.where(rng.random(a[0].shape) < 0.01, np.nan, a[0] * 37.0)
+        verts, keep = _polygon_vertices(uv, a[1])
+        m, start = len(uv) // 2, 0
+        for k, ok in zip(a[1], keep, strict=True):  # left outline forward, right outline back, rounded
+            poly = np.vstack([uv[start : start + k], uv[m + start : m + start + k][::-1]])
+            assert ok == bool(np.isfinite(poly).all())
+            if ok:
+                assert np.array_equal(verts[2 * start : 2 * start + 2 * k], np.round(poly).astype(np.int32))
+            start += k

@@ -130,3 +130,34 @@ def test_params_are_validated_and_sensor_positions_follow_the_mount():
     assert P.gnss_x == pytest.approx(3.60 - 0.825)
     assert P.rear_bumper_x == pytest.approx(3.60 - 4.47)
     assert P.max_steer * P.steering_ratio == pytest.approx(math.radians(525), rel=0.01)
+
+
+@pytest.mark.parametrize("kind", ["kinematic", "dynamic"])
+def test_the_compiled_rk4_step_is_the_rk4_of_the_model_equations_to_the_last_bit(kind):
+    """The step runs compiled; it must equal RK4 written out in Python on the same equations."""
+    from hybridtrack.units import wrap_angle
+
+    model = make_model(kind, P)
+    rng = np.random.default_rng(3)
+    for _ in range(300):
+        x = [rng.uniform(-50, 50), rng.uniform(-50, 50), rng.uniform(-0.6, 0.6), rng.choice([0.05, 3.0, 25.0]),
+             rng.uniform(-3.2, 3.2), rng.uniform(-0.5, 0.5), rng.uniform(-0.1, 0.1)]
+        us, ua, dt, a_lat = rng.uniform(-0.6, 0.6), rng.uniform(-3.5, 3.5), 0.01, rng.uniform(-1, 1)
+        n = 1
+        if kind == "dynamic" and x[3] >= 0.1:
+            lam = 9.81 * P.friction * (P.cornering_front * P.cg_to_rear + P.cornering_rear * P.cg_to_front)
+            n = max(1, math.ceil(dt * lam / (P.wheelbase * x[3]) / 2.0))
+        h, y = dt / n, list(x)
+        for _ in range(n):
+            k1 = model.rhs(y, us, ua, a_lat)
+            k2 = model.rhs([a + 0.5 * h * b for a, b in zip(y, k1, strict=True)], us, ua, a_lat)
+            k3 = model.rhs([a + 0.5 * h * b for a, b in zip(y, k2, strict=True)], us, ua, a_lat)
+            k4 = model.rhs([a + h * b for a, b in zip(y, k3, strict=True)], us, ua, a_lat)
+            y = [a + h / 6.0 * (b1 + 2 * b2 + 2 * b3 + b4) for a, b1, b2, b3, b4 in zip(y, k1, k2, k3, k4, strict=True)]
+        y[2] = min(max(y[2], -P.max_steer), P.max_steer)
+        y[3] = max(y[3], 0.0)
+        if kind == "kinematic" or y[3] < 0.1:
+            y[6] = math.atan(math.tan(y[2]) * P.cg_to_rear / P.wheelbase)
+            y[5] = y[3] * math.cos(y[6]) * math.tan(y[2]) / P.wheelbase
+        y[4] = wrap_angle(y[4])
+        assert model.step(x, us, ua, dt, a_lat) == y
