@@ -1,11 +1,14 @@
-"""RMSE(steer), switches and the largest jump of hand-over variants of the hybrid observer.
+"""What each part of the hybrid observer contributes: variants of ``hybrid`` without one part at a time.
 
-    python tools/handover_variants.py [SEED ...]
+    python tools/handover_variants.py [SEED ...]                 # the nine built-in scenes
+    python tools/handover_variants.py --roads DIR [SEED ...]     # success on a folder of roads
 
-Each variant is ``Hybrid`` with other ``HybridParams`` (``hybrid`` without one of its parts at a
-time), run against the same reference run per scene and seed; two processes. The ablation tables
-in docs/observer.md come from ``python tools/handover_variants.py 0``; the comparison over seeds
-is the bench's (``hybridtrack bench --tracker hybrid --tracker hybrid-paper --seeds 10``).
+Each variant is ``Hybrid`` with other ``HybridParams``, run against the same reference run per
+scene and seed; two processes. On the built-in scenes it prints RMSE(steer), switches and the
+largest jump; on a folder of roads, how many drives each variant completes. The ablation tables
+in docs/observer.md come from ``python tools/handover_variants.py 0`` and
+``python tools/handover_variants.py --roads TUNING_ROADS 0``; the comparison over seeds is the
+bench's (``hybridtrack bench --tracker hybrid --tracker hybrid-paper --seeds 10``).
 """
 
 from __future__ import annotations
@@ -14,6 +17,7 @@ import json
 import sys
 from dataclasses import replace
 from multiprocessing import Pool
+from pathlib import Path
 
 from hybridtrack.maps.scenario import load_scenario
 from hybridtrack.metrics.metrics import summarize
@@ -29,6 +33,9 @@ VARIANTS = {  # hybrid and what it is without each of its parts
     "hybrid without anticipation": replace(IMPROVED, anticipate=0.0),
     "hybrid without the vision gate": replace(IMPROVED, vision_gate=False),
     "hybrid without bumpless restart": replace(IMPROVED, bumpless=False),
+    "hybrid without foresight": replace(IMPROVED, foresee=False),
+    "hybrid without dead reckoning": replace(IMPROVED, dead_reckoning=False),
+    "hybrid without map agreement": replace(IMPROVED, map_agreement=0.0),
     "hybrid": IMPROVED,
 }
 
@@ -46,13 +53,25 @@ def job(args):
 
 
 def main() -> None:
-    seeds = [int(a) for a in sys.argv[1:]] or [0]
+    args = sys.argv[1:]
+    roads = None
+    if args[:1] == ["--roads"]:
+        roads, args = sorted(str(p) for p in Path(args[1]).glob("*.yaml")), args[2:]
+    seeds = [int(a) for a in args] or [0]
+    scenes = roads or SCENES
     results: dict = {}
     with Pool(2) as pool:
-        for scene, seed, out in pool.imap_unordered(job, [(s, k) for s in SCENES for k in seeds]):
-            print(scene, seed, json.dumps(out), flush=True)
+        for scene, seed, out in pool.imap_unordered(job, [(s, k) for s in scenes for k in seeds]):
+            print(Path(scene).stem, seed, json.dumps(out), flush=True)
             for name, rec in out.items():
                 results.setdefault((name, scene), []).append(rec)
+    if roads:
+        print(f"\ndrives completed of {len(roads) * len(seeds)} ({len(roads)} roads x seeds {seeds})\n")
+        print("| variant | drives completed |\n|---|---|")
+        for name in VARIANTS:
+            ok = sum(r["success"] for scene in roads for r in results[(name, scene)])
+            print(f"| {name} | {ok} |")
+        return
     # the Markdown table: mean RMSE(steer) [deg] over the seeds (X: a run failed), switches, largest jump
     print(f"\nRMSE(steer) [deg], mean over seeds {seeds}; switches / largest jump [deg] below\n")
     print("| variant | " + " | ".join(SCENES) + " |")

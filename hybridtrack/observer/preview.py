@@ -1,17 +1,20 @@
 """Where each tracker is predicted to leave its lane: closed-loop rollouts on the car's own model.
 
-Once per map, the observer drives each of the three trackers along the route in a fast model of
-its own car: the real tracker objects (their look-ahead, filters and gains), a kinematic
-single-track with the steady-state understeer and the road's bank, the steering actuator's dead
-time, lag and rate limit, at the speed the car's longitudinal controller plans from the map's
-limits. GPS trackers get a perfect pose; pp-vision gets the ideal vision path: the lane centre
-out to where the camera's top view still sees one of the ego lane's painted lines (30 m ahead,
-6 m either side). Every step records the predicted room of the footprint to the lane corridor;
-where it runs out the rollout is put back on the path and goes on.
+Once per map, the observer drives each of the three trackers along the route in a model of its
+own car: the real tracker objects (their look-ahead, filters and gains), the dynamic single-track
+model with the car's tyres and the road's bank, the steering actuator's dead time, lag and rate
+limit, at the speed the car's longitudinal controller plans from the map's limits. The GPS
+trackers get the pose the car would compute (a fix one GNSS period plus latency old, with RTK and
+IMU noise, carried on along the yaw); pp-vision gets the ideal vision path: the lane centre out to
+where the top view still holds a painted point of the ego lane's lines (29.9 m ahead, 6 m either
+side), and none where neither line is painted. Every step records the footprint's room to the
+limits it must keep to (the lane corridor, at most ``lane_slack`` past the ego lane's lines); where
+it runs out the rollout is put back on the path and goes on. For the GPS trackers the room is
+also capped by their oscillation at that speed (``_oscillation_room``).
 
-This uses only what the car knows (its map, its own vehicle model and trackers), never the
-simulator's state, so it is a forecast: the observer reads the smallest room predicted within
-the next ``horizon`` seconds of driving for the tracker it would choose (docs/observer.md).
+This uses only what the car knows (its map, its own vehicle model, sensors and trackers), never
+the simulator's state, so it is a forecast: the observer asks how far ahead the tracker it would
+choose is predicted to keep its room (``fail_distance``; docs/observer.md).
 """
 
 from __future__ import annotations
@@ -58,7 +61,7 @@ class PreviewParams:
 
 
 class Preview:
-    """Predicted room [m] of the footprint to the lane corridor, per tracker and station."""
+    """Predicted room [m] of the footprint to its limits, per tracker and 1 m station."""
 
     def __init__(self, hdmap: HDMap, vehicle: VehicleParams, bank: np.ndarray | None = None,
                  params: PreviewParams | None = None, trackers: tuple[str, ...] = TRACKERS):

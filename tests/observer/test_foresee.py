@@ -82,6 +82,16 @@ def _obs(t, x, y, yaw, v, gnss_ok=True, lanes=None, imu_yaw=None):
     return Observation(t=t, speed=v, gnss=fix, imu=imu, lanes=lanes)
 
 
+def _started(tmp_path):
+    """A filter on a straight road that has taken one RTK fix at its start, and that start pose."""
+    sc = _straight_map(tmp_path)
+    r = sc.hdmap.route
+    x0, y0, yaw = float(r.x[0]), float(r.y[0]), float(r.yaw[0])
+    dr = DeadReckoning(sc.hdmap, V.gnss_x, sc.utm_zone, V.rear_slip_gain)
+    dr.update(_obs(0.0, x0, y0, yaw, 10.0), True, False)
+    return dr, x0, y0, yaw
+
+
 def _lanes(stamp, offset):
     return SimpleNamespace(stamp=stamp, offset_at_vehicle=offset, source="both", path=np.zeros((31, 2)),
                            lane_reliability=1)
@@ -113,11 +123,7 @@ def test_dead_reckoning_is_the_gnss_pose_while_gps_is_reliable_then_carries_on(t
 
 
 def test_dead_reckoning_loses_trust_and_says_why(tmp_path):
-    sc = _straight_map(tmp_path)
-    r = sc.hdmap.route
-    x0, y0, yaw = float(r.x[0]), float(r.y[0]), float(r.yaw[0])
-    dr = DeadReckoning(sc.hdmap, V.gnss_x, sc.utm_zone, V.rear_slip_gain)
-    dr.update(_obs(0.0, x0, y0, yaw, 10.0), True, False)
+    dr, x0, y0, yaw = _started(tmp_path)
     t, obs = 0.0, None
     while dr.trusted and t < 200.0:
         t += 0.05
@@ -129,11 +135,7 @@ def test_dead_reckoning_loses_trust_and_says_why(tmp_path):
 
 
 def test_vision_corrects_the_lateral_drift_and_an_outlier_is_not_believed(tmp_path):
-    sc = _straight_map(tmp_path)
-    r = sc.hdmap.route
-    x0, y0, yaw = float(r.x[0]), float(r.y[0]), float(r.yaw[0])
-    dr = DeadReckoning(sc.hdmap, V.gnss_x, sc.utm_zone, V.rear_slip_gain)
-    dr.update(_obs(0.0, x0, y0, yaw, 10.0), True, False)
+    dr, x0, y0, yaw = _started(tmp_path)
     bias = math.radians(0.5)  # the IMU reads 0.5 deg too far left: the dead-reckoned pose drifts left
     t = 0.0
     for _ in range(600):
