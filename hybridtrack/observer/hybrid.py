@@ -162,7 +162,7 @@ class Hybrid:
                 wanted = self.active  # dwell: no switch yet (unless the tracker in control has no command)
         if wanted != self.active:
             if self.p.bumpless and self.active is not None:
-                self.trackers[wanted].reset(self._steer)
+                self._restart(wanted)
                 self._last[wanted] = self._fresh(wanted, obs)
             incoming = self._last.get(wanted)
             jump = None if incoming is None or incoming.steer is None else incoming.steer - self._steer
@@ -264,6 +264,17 @@ class Hybrid:
         if self._lane_bad_since is None:
             self._lane_bad_since = obs.t
         return obs.t - self._lane_bad_since < self.p.lane_debounce
+
+    def _restart(self, name: str) -> None:
+        """Bumpless: the incoming tracker's filter starts at the current steering; a GPS tracker
+        keeps its map match (matched afresh, a road that crosses itself could put the car on the
+        other branch)."""
+        trk = self.trackers[name]
+        client = getattr(trk, "client", None)
+        s = client.s if client is not None else None
+        trk.reset(self._steer)
+        if client is not None:
+            client.s = s
 
     def _fresh(self, name: str, obs: Observation) -> SteeringCommand:
         try:

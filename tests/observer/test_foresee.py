@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import yaml
 
-from hybridtrack.errors import ObservationError
+from hybridtrack.errors import ObservationError, PathError
 from hybridtrack.maps.scenario import load_scenario
 from hybridtrack.observer.hybrid import IMPROVED, Hybrid
 from hybridtrack.observer.preview import Preview
@@ -198,3 +198,34 @@ def test_dead_reckoning_stands_in_for_gps_where_the_vision_path_is_lost():
     wanted, why = h._choose(False, True, False, False)
     assert wanted == "pp-gps" and "dead-reckoning" in why
     assert h._choose(False, True, True, False)[0] == "stanley-gps"  # complex road ahead
+
+
+def test_a_bumpless_switch_keeps_a_gps_trackers_map_match_where_the_road_crosses_itself(tmp_path):
+    road = [{"type": "straight", "length": 100}, {"type": "arc", "radius": 30, "angle_deg": 270, "turn": "left"},
+            {"type": "straight", "length": 80}]  # the last straight crosses the first one
+    sc = _road(tmp_path, "loop", road, 30)
+    r = sc.hdmap.route
+    first, second = np.flatnonzero(r.s < 150.0), np.flatnonzero(r.s > 200.0)
+    d = np.hypot(r.x[first][:, None] - r.x[second][None, :], r.y[first][:, None] - r.y[second][None, :])
+    a, b = np.unravel_index(np.argmin(d), d.shape)
+    i, s2 = first[a], float(r.s[second[b]])
+    yaw = float(r.yaw[i])
+    # on the first pass, 0.3 m left of its centre line: nearer to the crossing branch than to its own
+    x, y = float(r.x[i]) - 0.3 * math.sin(yaw), float(r.y[i]) + 0.3 * math.cos(yaw)
+    hyb = Hybrid("hybrid", V, sc, IMPROVED)
+    pp = hyb.trackers["pp-gps"]
+
+    def command(t, x, y):  # pp-gps in the hybrid: its pose from the dead-reckoning filter
+        obs = _obs(t, x, y, yaw, 8.0)
+        hyb.dr.update(obs, True, False)
+        return pp.command(obs)
+
+    command(0.0, x - 2.0 * math.cos(yaw), y - 2.0 * math.sin(yaw))  # matched 2 m before
+    hyb._restart("pp-gps")  # the filter starts at the current steering, the map match goes on
+    cmd = command(0.25, x, y)
+    assert pp.client.s == pytest.approx(float(r.s[i]), abs=1.0)
+    assert cmd.steer is not None and math.isfinite(cmd.steer)
+    pp.reset()  # a tracker reset from scratch matches the nearest branch: the one crossing
+    with pytest.raises(PathError):
+        command(0.5, x, y)
+    assert pp.client.s == pytest.approx(s2, abs=2.0)
