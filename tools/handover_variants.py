@@ -2,6 +2,7 @@
 
     python tools/handover_variants.py [SEED ...]                 # the nine built-in scenes
     python tools/handover_variants.py --roads DIR [SEED ...]     # success on a folder of roads
+    python tools/handover_variants.py --only "hybrid-paper,hybrid" ...   # some of the variants
 
 Each variant is ``Hybrid`` with other ``HybridParams``, run against the same reference run per
 scene and seed; two processes. On the built-in scenes it prints RMSE(steer), switches and the
@@ -55,6 +56,12 @@ def job(args):
 def main() -> None:
     args = sys.argv[1:]
     roads = None
+    if args[:1] == ["--only"]:
+        keep = args[1].split(",")
+        for name in list(VARIANTS):  # (the pool's processes are forked after this)
+            if name not in keep:
+                del VARIANTS[name]
+        args = args[2:]
     if args[:1] == ["--roads"]:
         roads, args = sorted(str(p) for p in Path(args[1]).glob("*.yaml")), args[2:]
     seeds = [int(a) for a in args] or [0]

@@ -62,6 +62,8 @@ def run_drive(file: str, trackers: list[str], seed: int, perception: str = "orac
         sc = load_scenario(file)
     except HybridtrackError as exc:
         return {"file": file, "broken": str(exc)}
+    except Exception as exc:  # noqa: BLE001 - whatever a malformed file trips, it is reported by name
+        return {"file": file, "broken": _error_text(exc)}
     road = {"file": file, "scenario": sc.name, "length_m": sc.hdmap.length, "curves": road_curves(sc)}
     try:
         ref = simulate(sc, REFERENCE, seed, perception=perception, shadows=[t for t in trackers if t != REFERENCE])
@@ -116,6 +118,7 @@ def run_campaign(files: list[str | Path], trackers: list[str] | None = None, see
     for t in trackers:
         if t not in valid:
             raise UnknownNameError("tracker", t, valid)
+    trackers = list(dict.fromkeys(trackers))  # a tracker named twice runs once
     if REFERENCE not in trackers:
         trackers = [REFERENCE, *trackers]  # every run is judged against it
     workers = workers if workers is not None else min(2, os.cpu_count() or 1)
@@ -137,20 +140,7 @@ def run_campaign(files: list[str | Path], trackers: list[str] | None = None, see
         for i, task in enumerate(tasks):
             collect(i, _task(task))
     else:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            pending = {pool.submit(_task, task): i for i, task in enumerate(tasks)}
-            while pending:
-                finished, _ = wait(pending, return_when=FIRST_COMPLETED)
-                for fut in finished:
-                    i = pending.pop(fut)
-                    try:
-                        out = fut.result()
-                    except Exception as exc:  # noqa: BLE001 - a worker that died: every run of the drive is an error
-                        f, _, s, _ = tasks[i]
-                        err = f"the worker process failed: {_error_text(exc)}"
-                        out = {"road": {"file": f, "scenario": Path(f).stem, "length_m": None, "curves": []},
-                               "records": [_error_record(Path(f).stem, f, t, s, err) for t in trackers]}
-                    collect(i, out)
+        _run_pool(tasks, workers, collect, trackers)
     runs, roads, broken = [], {}, {}
     for i in range(len(tasks)):
         out = outputs[i]
@@ -159,11 +149,44 @@ def run_campaign(files: list[str | Path], trackers: list[str] | None = None, see
             continue
         roads.setdefault(out["road"]["file"], out["road"])
         runs += out["records"]
+    if not runs:
+        raise CampaignError("no scenario file could be loaded: " + "; ".join(f"{f}: {e}" for f, e in broken.items()))
     summary = summarize_campaign(runs, trackers)
     summary["trackers"] = trackers
     summary["broken_files"] = [{"file": f, "error": e} for f, e in broken.items()]
     summary["errors"] = sum(1 for r in runs if r.get("error"))
     return {"runs": runs, "summary": summary, "roads": list(roads.values())}
+
+
+def _run_pool(tasks: list[tuple], workers: int, collect: Callable[[int, dict], None], trackers: list[str]) -> None:
+    """The drives over a process pool. A worker process that dies (a crash below Python, out of
+    memory) breaks the pool and fails every drive still in it: those run again in a fresh pool;
+    after a break in which no drive finished, the next one runs alone, and if it kills its worker
+    too, it (and only it) becomes error records."""
+    todo, alone = list(range(len(tasks))), False
+    while todo:
+        batch = todo[:1] if alone else todo
+        failed: list[int] = []
+        with ProcessPoolExecutor(max_workers=1 if alone else workers) as pool:
+            pending = {pool.submit(_task, tasks[i]): i for i in batch}
+            while pending:
+                finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for fut in finished:
+                    i = pending.pop(fut)
+                    try:
+                        out = fut.result()
+                    except Exception as exc:  # noqa: BLE001 - the pool broke
+                        if not alone:
+                            failed.append(i)
+                            continue
+                        f, _, s, _ = tasks[i]
+                        err = f"the worker process died: {_error_text(exc)}"
+                        out = {"road": {"file": f, "scenario": Path(f).stem, "length_m": None, "curves": []},
+                               "records": [_error_record(Path(f).stem, f, t, s, err) for t in trackers]}
+                    collect(i, out)
+        progressed = len(failed) < len(batch)
+        todo = sorted(failed) + todo[len(batch):]
+        alone = not alone and not progressed
 
 
 __all__ = ["CampaignError", "check_counts", "discover", "run_campaign", "run_drive"]

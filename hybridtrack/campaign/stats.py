@@ -76,7 +76,8 @@ def summarize_campaign(records: list[dict], trackers: list[str]) -> dict:
                    **_rate(len(bound) - len(missed), len(bound))}
     summary["best_single"] = best
     summary["not_drivable"] = sorted({by_drive[k][REFERENCE]["scenario"] for k, d in by_drive.items()
-                                      if REFERENCE in d and not d[REFERENCE]["success"]})
+                                      if REFERENCE in d and not d[REFERENCE]["success"]
+                                      and not d[REFERENCE].get("error")})  # a crash is an error, not the road
     summary["causes"] = {t: dict(Counter(r["cause"] for r in records if r["tracker"] == t and not r["success"]))
                          for t in trackers}
     return summary

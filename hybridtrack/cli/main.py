@@ -129,14 +129,16 @@ app.add_typer(roads_app, name="roads")
 @roads_app.command("generate")
 def roads_generate(
     n: Annotated[int, typer.Option("--n", help="how many roads to write")],
-    seed: Annotated[int, typer.Option(help="road seed of the first road; road k has seed SEED + k")],
+    seed: Annotated[int, typer.Option(help="road seed of the first road; the next are SEED + 1, ... (a road "
+                                           "that is not drivable is skipped and the next seed drawn)")],
     out: Annotated[Path, typer.Option(help="folder to write the scenario files into")],
     profile: Annotated[str, typer.Option(help="mixed | urban | rural")] = "mixed",
     strict: Annotated[bool, typer.Option(help="refuse (instead of skip) a road the reference cannot drive")] = False,
 ) -> None:
     """Write N random roads (scenario files) that the reference driver can drive."""
-    from hybridtrack.roads import generate_roads
+    from hybridtrack.roads import check_generate, generate_roads
 
+    check_generate(n, seed, profile, out)  # before the progress bar opens
     with Progress(TextColumn("[bold]roads"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                   TextColumn("{task.description}"), console=err_console, transient=True) as bar:
         task = bar.add_task("", total=n)
@@ -189,13 +191,14 @@ def campaign(
     from hybridtrack.campaign.runner import CampaignError, check_counts, discover, run_campaign
     from hybridtrack.cli.tables import campaign_tables
     from hybridtrack.lanes.pipeline import check_perception
-    from hybridtrack.roads import generate_roads
+    from hybridtrack.roads import generate_roads, get_profile
     from hybridtrack.trackers.base import tracker_names
 
     if (folder is None) == (generate is None):
         raise CampaignError("give a folder of scenario files or --generate N, not both and not neither")
     check_counts(**({"generate": generate} if generate is not None else {}), seeds=seeds, workers=workers)
     _check_seed(seed)
+    get_profile(profile)
     check_perception(perception)
     trackers_ = tracker or tracker_names()
     tmp = None

@@ -8,6 +8,8 @@ import numpy as np
 from rich.markup import escape
 from rich.table import Table
 
+from hybridtrack.campaign.failures import CAUSES
+
 COLUMNS = (
     ("success", "Success", None),
     ("rmse_lateral_m", "RMSE lat [m]", 3),
@@ -169,7 +171,8 @@ def campaign_tables(summary: dict, trackers: list[str]) -> list[Table]:
         names = ", ".join(f"{m['scenario']}/{m['seed']}" for m in missed[:8]) + (" ..." if len(missed) > 8 else "")
         t2.add_row(h, *_pct(best[h]), names or "none")
     causes = summary["causes"]
-    names = sorted({c for t in trackers for c in causes.get(t, {})})
+    seen = {c for t in trackers for c in causes.get(t, {})}
+    names = [c for c in CAUSES if c in seen] + sorted(seen.difference(CAUSES))  # in the order of the rules
     t3 = Table(title="Failure causes (runs; docs/campaign.md)")
     t3.add_column("cause")
     for t in trackers:

@@ -365,18 +365,23 @@ def check_drivable(path: str | Path) -> str | None:
     return None if res.success else res.failure_reason
 
 
-def generate_roads(n: int, seed: int, out: str | Path, profile: str = "mixed", strict: bool = False,
-                   check: bool = True, progress: Callable[[int, int, str], None] | None = None) -> GeneratedRoads:
-    """Write ``n`` drivable roads into ``out``: road seeds ``seed``, ``seed + 1``, ... A road the
-    reference cannot drive is skipped (the next seed is drawn instead), or with ``strict`` refused."""
+def check_generate(n: int, seed: int, profile: str, out: str | Path) -> RoadProfile:
+    """The arguments of ``generate_roads``, checked before anything is drawn; returns the profile."""
     for what, value in (("--n", n), ("--seed", seed)):
         if isinstance(value, bool) or not isinstance(value, int) or value < (1 if what == "--n" else 0):
             bound = "at least 1" if what == "--n" else "a non-negative integer"
             raise RoadGenerationError(f"{what} must be {bound}, got {value!r}")
-    prof = get_profile(profile)
-    out = Path(out)
-    if out.exists() and not out.is_dir():
+    if Path(out).exists() and not Path(out).is_dir():
         raise RoadGenerationError(f"--out {out} exists and is not a directory")
+    return get_profile(profile)
+
+
+def generate_roads(n: int, seed: int, out: str | Path, profile: str = "mixed", strict: bool = False,
+                   check: bool = True, progress: Callable[[int, int, str], None] | None = None) -> GeneratedRoads:
+    """Write ``n`` drivable roads into ``out``: road seeds ``seed``, ``seed + 1``, ... A road the
+    reference cannot drive is skipped (the next seed is drawn instead), or with ``strict`` refused."""
+    prof = check_generate(n, seed, profile, out)
+    out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
     skipped: list[tuple[str, str]] = []

@@ -64,6 +64,12 @@ def _failed(tracker, reason, in_control, road=None, signals=None, speed=30.0, er
     return rec
 
 
+def test_a_reference_that_crashed_is_an_error_not_an_undrivable_road():
+    crashed = [{**r, "success": False, "cause": "error", "error": "ZeroDivisionError"} for r in _drive("d", 0, set())]
+    s = summarize_campaign(_drive("a", 0, {"reference"}) + _drive("c", 0, set()) + crashed, TRACKERS)
+    assert s["not_drivable"] == ["c"]
+
+
 @pytest.mark.parametrize(("rec", "cause"), [
     (_failed("hybrid", "error: boom", "-", error="ValueError: boom"), "error"),
     (_failed("hybrid", "time limit of 600 s reached", "hybrid"), "time limit"),

@@ -1,11 +1,13 @@
 import json
+import os
 import shutil
 from importlib import resources
 
 import pytest
 
 from hybridtrack.campaign import run_campaign
-from hybridtrack.trackers.base import _REGISTRY, SteeringCommand, register
+from hybridtrack.campaign.runner import CampaignError
+from hybridtrack.trackers.base import _REGISTRY, SteeringCommand, make_tracker, register
 from tests.cli.test_cli import run_cli
 
 
@@ -100,3 +102,41 @@ def test_a_run_that_crashes_is_an_error_record_not_a_lost_run(tmp_path):
     assert out["summary"]["errors"] == 1 and out["summary"]["crash-test"]["errors"] == 1
     assert next(r for r in out["runs"] if r["tracker"] == "pp-gps")["success"] is True
     shutil.rmtree(tmp_path, ignore_errors=True)
+
+
+def _dies_on(doomed):
+    def factory(vehicle, scenario):
+        if scenario.name == doomed:
+            os._exit(3)  # a crash below Python: the worker process dies
+        trk = make_tracker("pp-gps", vehicle, scenario)
+        trk.name = "dies-test"
+        return trk
+    return factory
+
+
+def test_a_worker_that_dies_costs_only_its_own_drive(tmp_path):
+    register("dies-test")(_dies_on("junctions"))  # (the pool's processes are forked: they have it too)
+    try:
+        files = [_builtin(n, tmp_path) for n in ("straight", "junctions", "slight_curve")]
+        out = run_campaign(files, ["dies-test", "dies-test"], [0], workers=2)
+    finally:
+        _REGISTRY.pop("dies-test")
+    assert out["summary"]["trackers"] == ["reference", "dies-test"]  # named twice, run once
+    by = {(r["scenario"], r["tracker"]): r for r in out["runs"]}
+    assert len(by) == len(out["runs"]) == 6
+    for t in ("reference", "dies-test"):
+        assert "the worker process died" in by[("junctions", t)]["error"]
+    for s in ("straight", "slight_curve"):
+        assert by[(s, "reference")]["success"] and by[(s, "dies-test")]["success"]
+    assert out["summary"]["errors"] == 2 and out["summary"]["not_drivable"] == []
+
+
+def test_a_folder_of_files_that_do_not_load_is_an_error_naming_them(tmp_path):
+    text = _builtin("straight", tmp_path).read_text()
+    odd = tmp_path / "odd.yaml"
+    odd.write_text(text + "\nspeed: [{from: {}, kmh: 30}]\n")  # a type the loader does not expect
+    (tmp_path / "straight.yaml").unlink()
+    (tmp_path / "cut.yaml").write_text("name: cut\nroad: [\n")
+    with pytest.raises(CampaignError, match="no scenario file could be loaded") as info:
+        run_campaign([odd, tmp_path / "cut.yaml"], ["pp-gps"], [0], workers=1)
+    assert str(odd) in str(info.value) and "cut.yaml" in str(info.value)

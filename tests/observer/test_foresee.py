@@ -229,3 +229,21 @@ def test_a_bumpless_switch_keeps_a_gps_trackers_map_match_where_the_road_crosses
     with pytest.raises(PathError):
         command(0.5, x, y)
     assert pp.client.s == pytest.approx(s2, abs=2.0)
+
+
+def test_map_agreement_refuses_a_vision_path_that_points_elsewhere_than_the_map(tmp_path):
+    sc = _straight_map(tmp_path)
+    r = sc.hdmap.route
+    i = sc.hdmap.index(100.0)
+    yaw = float(r.yaw[i])
+    pose = SimpleNamespace(x=float(r.x[i]), y=float(r.y[i]), yaw=yaw)  # on the lane centre, along the road
+    hyb = Hybrid("hybrid", V, sc, IMPROVED)  # map_agreement 0.5 m, 10 m ahead
+
+    def agrees(offset, reach=30.0):
+        path = np.column_stack([np.linspace(3.0, reach, 31), np.full(31, offset)])
+        lanes = SimpleNamespace(stamp=1.0, path=path, source="both", lane_reliability=1, offset_at_vehicle=offset)
+        return hyb._agrees_with_map(Observation(t=1.0, speed=10.0, gnss=None, imu=None, lanes=lanes), pose)
+
+    assert agrees(0.0) and agrees(0.45) and agrees(-0.45)
+    assert not agrees(0.6) and not agrees(-3.5)  # half a lane off, or the next lane's centre
+    assert agrees(-3.5, reach=8.0)  # a path that ends before 10 m: nothing to compare

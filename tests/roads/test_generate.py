@@ -36,11 +36,16 @@ def test_every_profile_loads_and_keeps_to_its_distributions(tmp_path, profile):
         arcs = [s for s in data["road"] if s["type"] == "arc"]
         assert all(11.9 <= a["radius"] <= 400.1 for a in arcs)
         rings = [(t["from"], t["to"]) for t in data.get("tags", []) if t["tag"] == "roundabout"]
+        boxes = [(t["from"], t["to"]) for t in data.get("tags", []) if t["tag"] in ("roundabout", "intersection")]
         s0 = 0.0
         for seg in data["road"]:  # a curve turns up to 180 degrees; only a roundabout's ring turns further
             length = seg["radius"] * math.radians(seg["angle_deg"]) if seg["type"] == "arc" else seg["length"]
             if seg["type"] == "arc" and seg["angle_deg"] > 180.0:
                 assert any(a - 1e-6 <= s0 and s0 + length <= z + 1e-3 for a, z in rings)
+            in_box = any(a - 1.0 <= s0 and s0 + length <= z + 1.0 for a, z in boxes)
+            if seg["type"] == "arc" and not in_box:  # a curve, S-bend or hairpin: the profile's radii
+                assert any(lo - 0.01 <= seg["radius"] <= hi + 0.01 for lo, hi in (prof.radius, prof.hairpin_radius))
+                assert seg["angle_deg"] <= 180.0
             s0 += length
         assert all(a["radius"] * math.radians(a["angle_deg"]) <= MAX_ARC + 1.0 for a in arcs)
         # the speed limit keeps v^2 kappa within the road's budget on every curve (or at the 10 km/h floor)
