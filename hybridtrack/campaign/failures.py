@@ -8,10 +8,10 @@ The causes (first rule that matches; docs/campaign.md):
 | error | the run crashed (the exception is in the record) |
 | time limit | the run did not finish in the simulator's time limit |
 | safe stop | the degraded state stopped the car: no tracker had a command |
-| GPS tracker on degraded GNSS | a GPS tracker was in control and GPS was unreliable (Table 2) some time in the 2 s before |
+| GPS tracker on degraded GNSS | a GPS tracker in control, GPS unreliable (Table 2) some time in the 2 s before |
 | roundabout or intersection | the failure lies on (or within 10 m of) a stretch tagged so |
 | vision path unreliable | pp-vision was in control and at most half of the last 2 s of frames passed equation 7 |
-| pure pursuit in a curve | a Pure pursuit was in control and the road from 30 m before to 10 m after the failure curves with R < 150 m |
+| pure pursuit in a curve | a Pure pursuit in control, R < 150 m from 30 m before to 10 m after the failure |
 | Stanley at speed | Stanley was in control above 50 km/h |
 | other | none of the above |
 """
