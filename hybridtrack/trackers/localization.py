@@ -221,9 +221,8 @@ class DeadReckoning:
         dt = max(obs.t - self.t, 0.0)
         ds = 0.5 * (max(obs.speed, 0.0) + self._v) * dt
         self._v = max(obs.speed, 0.0)
-        imu_yaw = course
         z, P = self.z, self.P
-        yaw = imu_yaw - z[2]
+        yaw = course - z[2]
         c, sn = math.cos(yaw), math.sin(yaw)
         z[0] += ds * c
         z[1] += ds * sn
@@ -259,7 +258,10 @@ class DeadReckoning:
                 raise ObservationError("no pose: no reliable GNSS fix yet")
             raise ObservationError(f"dead-reckoned pose not trusted ({self.sigma:.2f} m 1-sigma, "
                                    f"{obs.t - self.last_fix_t:.0f} s since the last reliable fix)")
+        imu = obs.imu
+        if imu is None or not math.isfinite(imu.yaw) or obs.t - imu.stamp > self.gnss.max_imu_age:
+            raise ObservationError("no dead-reckoned pose: no fresh IMU sample")
         dt = max(obs.t - self.t, 0.0)  # carried on to now along the corrected course
-        yaw = obs.imu.yaw - self.z[2] - self.rear_slip_gain * obs.speed * obs.imu.yaw_rate
+        yaw = imu.yaw - self.z[2] - self.rear_slip_gain * obs.speed * imu.yaw_rate
         step = obs.speed * dt
         return Pose(self.z[0] + step * math.cos(yaw), self.z[1] + step * math.sin(yaw), yaw, obs.speed)

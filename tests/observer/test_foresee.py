@@ -247,3 +247,15 @@ def test_map_agreement_refuses_a_vision_path_that_points_elsewhere_than_the_map(
     assert agrees(0.0) and agrees(0.45) and agrees(-0.45)
     assert not agrees(0.6) and not agrees(-3.5)  # half a lane off, or the next lane's centre
     assert agrees(-3.5, reach=8.0)  # a path that ends before 10 m: nothing to compare
+
+
+def test_dead_reckoning_without_a_fresh_imu_sample_is_a_typed_error_not_a_crash(tmp_path):
+    dr, x0, y0, yaw = _started(tmp_path)
+    obs = _obs(0.05, x0 + 0.5, y0, yaw, 10.0, gnss_ok=False)
+    dr.update(obs, False, False)
+    assert dr.trusted
+    for imu in (None, ImuSample(stamp=-5.0, yaw=yaw, yaw_rate=0.0)):  # missing, then 5 s old
+        late = Observation(t=0.1, speed=10.0, gnss=obs.gnss, imu=imu, lanes=None)
+        dr.update(late, False, False)
+        with pytest.raises(ObservationError, match="no fresh IMU sample"):
+            dr.pose(late)
