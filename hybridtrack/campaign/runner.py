@@ -83,6 +83,8 @@ def run_drive(file: str, trackers: list[str], seed: int, perception: str = "orac
                 results[t] = res
         except Exception as exc:  # noqa: BLE001
             rec = _error_record(sc.name, file, t, seed, _error_text(exc))
+        if t in ref.extras.get("shadow_errors", {}):  # its shadow RMSE(steer) lacks the cycles after the crash
+            rec["shadow_error"] = ref.extras["shadow_errors"][t]
         records.append(clean(rec))
     out = {"road": road, "records": records}
     if keep:

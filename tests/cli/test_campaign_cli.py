@@ -99,6 +99,7 @@ def test_a_run_that_crashes_is_an_error_record_not_a_lost_run(tmp_path):
     crash = next(r for r in out["runs"] if r["tracker"] == "crash-test")
     assert crash["success"] is False and crash["cause"] == "error"
     assert "ZeroDivisionError: a bug in a user's tracker" in crash["error"]
+    assert "ZeroDivisionError: a bug in a user's tracker" in crash["shadow_error"]  # in the reference's shadow too
     assert out["summary"]["errors"] == 1 and out["summary"]["crash-test"]["errors"] == 1
     assert next(r for r in out["runs"] if r["tracker"] == "pp-gps")["success"] is True
     shutil.rmtree(tmp_path, ignore_errors=True)
