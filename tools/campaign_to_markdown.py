@@ -27,7 +27,8 @@ def main(paths: list[str]) -> None:
         with open(path, encoding="utf-8") as f:
             data = json.load(f)
         trackers = data["summary"]["trackers"]
-        label = Path(path).stem
+        prefixes = {r["scenario"].rsplit("-", 1)[0] for r in data["runs"]}  # generated roads: their profile
+        label = prefixes.pop() if len(prefixes) == 1 else Path(path).stem
         for seed in [*data["summary"]["seeds"], None]:
             runs = [r for r in data["runs"] if seed is None or r["seed"] == seed]
             s = summarize_campaign(runs, trackers)
