@@ -181,8 +181,8 @@ def campaign(
     perception: Annotated[str, typer.Option(help="oracle | enet")] = "oracle",
     json_path: Annotated[Path | None, typer.Option("--json", help='write {"runs": [...], "summary": {...}} here')
                          ] = None,
-    report: Annotated[Path | None, typer.Option(help="write the plots (and the generated roads) into this folder")
-                      ] = None,
+    report: Annotated[Path | None, typer.Option(help="write the plots (and the generated roads, in roads/) into this "
+                                                "folder; without it the roads go next to the --json file")] = None,
 ) -> None:
     """Robustness campaign: every tracker on every road (a folder of scenario files, or generated
     roads), success with Wilson intervals, the best-single-tracker bound, the failure causes."""
@@ -205,9 +205,11 @@ def campaign(
     with Progress(TextColumn("[bold]campaign"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                   TextColumn("{task.description}"), console=err_console, transient=True) as bar:
         task = bar.add_task("", total=None)
-        if generate is not None:
+        if generate is not None:  # the roads are kept where the results that name them are
             if report is not None:
                 roads_dir = report / "roads"
+            elif json_path is not None:
+                roads_dir = json_path.parent / f"{json_path.stem}-roads"
             else:
                 tmp = tempfile.TemporaryDirectory(prefix="hybridtrack-roads-")
                 roads_dir = Path(tmp.name)

@@ -2,6 +2,7 @@ import json
 import os
 import shutil
 from importlib import resources
+from pathlib import Path
 
 import pytest
 
@@ -141,3 +142,12 @@ def test_a_folder_of_files_that_do_not_load_is_an_error_naming_them(tmp_path):
     with pytest.raises(CampaignError, match="no scenario file could be loaded") as info:
         run_campaign([odd, tmp_path / "cut.yaml"], ["pp-gps"], [0], workers=1)
     assert str(odd) in str(info.value) and "cut.yaml" in str(info.value)
+
+
+def test_generated_roads_are_kept_where_the_json_names_them(tmp_path):
+    out = tmp_path / "c.json"
+    run_cli("campaign", "--generate", "1", "--seed", "0", "--profile", "urban", "--tracker", "pp-gps",
+            "--json", str(out))
+    runs = json.loads(out.read_text())["runs"]
+    assert {r["tracker"] for r in runs} == {"reference", "pp-gps"}
+    assert all(Path(r["file"]).is_file() and Path(r["file"]).parent == tmp_path / "c-roads" for r in runs)
