@@ -32,3 +32,11 @@ class PathError(HybridtrackError):
 
 class ObservationError(HybridtrackError):
     """An observation a tracker cannot use: NaN speed or yaw, stale or missing data."""
+
+
+def check_count(name: str, value, minimum: int = 1, error: type[HybridtrackError] = HybridtrackError) -> None:
+    """A count or seed given on the command line: an integer of at least ``minimum`` (0: a seed), or
+    ``error`` naming the option and the value."""
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        bound = f"at least {minimum}" if minimum > 0 else "a non-negative integer"
+        raise error(f"{name} must be {bound}, got {value!r}")

@@ -21,6 +21,7 @@ import numpy as np  # noqa: E402
 
 from hybridtrack.campaign.stats import REFERENCE, drive_key  # noqa: E402
 from hybridtrack.sim.plots import COLORS, plot_scenario_comparison  # noqa: E402
+from hybridtrack.units import KMH_PER_MPS  # noqa: E402
 
 DEMAND_BANDS = (0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0)  # [m/s^2]
 
@@ -64,7 +65,7 @@ def _curve_points(runs: list[dict], roads: dict[str, dict], tracker: str):
         if not rec["success"] and rec.get("failure"):
             f = rec["failure"]
             r = f["road"].get("min_radius_m")
-            failed.append((1.0 / r if r else 1e-4, (f["speed_kmh"] / 3.6) ** 2))
+            failed.append((1.0 / r if r else 1e-4, (f["speed_kmh"] / KMH_PER_MPS) ** 2))
     return np.array(passed).reshape(-1, 2), np.array(failed).reshape(-1, 2)
 
 

@@ -16,7 +16,7 @@ from pathlib import Path
 
 from hybridtrack.campaign.failures import classify, clean, failure_fields, road_curves
 from hybridtrack.campaign.stats import REFERENCE, summarize_campaign
-from hybridtrack.errors import HybridtrackError, UnknownNameError
+from hybridtrack.errors import HybridtrackError, UnknownNameError, check_count
 from hybridtrack.maps.scenario import load_scenario
 from hybridtrack.metrics import METRIC_KEYS, summarize
 from hybridtrack.sim.simulator import simulate
@@ -98,8 +98,7 @@ def _task(args) -> dict:
 
 def check_counts(**counts: int) -> None:
     for name, value in counts.items():
-        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-            raise CampaignError(f"--{name} must be at least 1, got {value!r}")
+        check_count(f"--{name}", value, 1, CampaignError)
 
 
 def run_campaign(files: list[str | Path], trackers: list[str] | None = None, seeds: list[int] | None = None,

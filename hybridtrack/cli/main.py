@@ -12,7 +12,7 @@ import typer
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-from hybridtrack.errors import HybridtrackError
+from hybridtrack.errors import HybridtrackError, check_count
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="Hybrid-tracker path tracking: simulate and benchmark the paper's system.")
@@ -29,11 +29,6 @@ def _write_json(path: Path | None, obj) -> None:
         return
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(obj, indent=2, allow_nan=False) + "\n", encoding="utf-8")
-
-
-def _check_seed(seed: int, name: str = "--seed") -> None:
-    if seed < 0:
-        raise HybridtrackError(f"{name} must be a non-negative integer, got {seed}")
 
 
 @app.command()
@@ -58,7 +53,7 @@ def sim(
     from hybridtrack.cli.tables import runs_table
     from hybridtrack.sim.runner import run_one
 
-    _check_seed(seed)
+    check_count("--seed", seed, 0)
     record, _ = run_one(scenario, tracker, seed, perception, plot)
     console.print(runs_table([record]))
     if not record["success"]:
@@ -87,10 +82,9 @@ def bench(
 
     scenarios_ = scenario or builtin_names()
     trackers_ = tracker or tracker_names()
-    _check_seed(seed)
-    for name, value in (("--seeds", seeds), ("--workers", workers)):
-        if value < 1:
-            raise HybridtrackError(f"{name} must be at least 1, got {value}")
+    check_count("--seed", seed, 0)
+    check_count("--seeds", seeds)
+    check_count("--workers", workers)
     records: list[dict] = []
     with Progress(TextColumn("[bold]bench"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                   TextColumn("{task.description}"), console=err_console, transient=True) as bar:
@@ -197,7 +191,7 @@ def campaign(
     if (folder is None) == (generate is None):
         raise CampaignError("give a folder of scenario files or --generate N, not both and not neither")
     check_counts(**({"generate": generate} if generate is not None else {}), seeds=seeds, workers=workers)
-    _check_seed(seed)
+    check_count("--seed", seed, 0)
     get_profile(profile)
     check_perception(perception)
     trackers_ = tracker or tracker_names()

@@ -226,8 +226,8 @@ class Hybrid:
         a = u - k
         y_vision = (1.0 - a) * float(path[k, 1]) + a * float(path[k + 1, 1])
         hd = self.hdmap
-        i = hd.index(self.trackers["pp-gps"].client.s + AGREEMENT_AT) if self.trackers["pp-gps"].client.s is not None \
-            else hd.project(pose.x, pose.y).index
+        s = self.trackers["pp-gps"].client.s
+        i = hd.index(s + AGREEMENT_AT) if s is not None else hd.project(pose.x, pose.y).index
         r = hd.route
         dx, dy = float(r.x[i]) - pose.x, float(r.y[i]) - pose.y
         c, sn = math.cos(pose.yaw), math.sin(pose.yaw)

@@ -200,7 +200,7 @@ class Preview:
             proj = hd.project(x, y, s)
             s, i = proj.s, proj.index
             e = proj.lateral
-            free = math.inf  # each corner projected as the simulator does, against the limits at its own station
+            free = math.inf  # each corner projected onto the route near its own station, against the limits there
             for cx, cy in corners:
                 q = hd.project(x + c * cx - sn * cy, y + sn * cx + c * cy, s + cx)
                 free = min(free, left[q.index] - q.lateral, right[q.index] + q.lateral)

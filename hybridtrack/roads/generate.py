@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from hybridtrack.errors import HybridtrackError
+from hybridtrack.errors import HybridtrackError, check_count
 from hybridtrack.roads.profiles import ELEMENTS, RoadProfile, get_profile
 
 GENERATOR_VERSION = 1
@@ -367,10 +367,8 @@ def check_drivable(path: str | Path) -> str | None:
 
 def check_generate(n: int, seed: int, profile: str, out: str | Path) -> RoadProfile:
     """The arguments of ``generate_roads``, checked before anything is drawn; returns the profile."""
-    for what, value in (("--n", n), ("--seed", seed)):
-        if isinstance(value, bool) or not isinstance(value, int) or value < (1 if what == "--n" else 0):
-            bound = "at least 1" if what == "--n" else "a non-negative integer"
-            raise RoadGenerationError(f"{what} must be {bound}, got {value!r}")
+    check_count("--n", n, 1, RoadGenerationError)
+    check_count("--seed", seed, 0, RoadGenerationError)
     if Path(out).exists() and not Path(out).is_dir():
         raise RoadGenerationError(f"--out {out} exists and is not a directory")
     return get_profile(profile)

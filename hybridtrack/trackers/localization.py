@@ -167,8 +167,7 @@ class DeadReckoning:
         reliable vision path."""
         self._fix = None
         imu = obs.imu
-        if imu is None or not math.isfinite(imu.yaw) or not math.isfinite(obs.speed) \
-                or obs.t - imu.stamp > self.gnss.max_imu_age:
+        if not self._imu_fresh(obs) or not math.isfinite(obs.speed):
             if self.source == "gnss":
                 self.source = "dead reckoning"
             return
@@ -215,6 +214,10 @@ class DeadReckoning:
             if innovation * innovation <= self.p.vision_gate**2 * (hph + r):
                 self._correct(h, innovation, r)
 
+    def _imu_fresh(self, obs: Observation) -> bool:
+        imu = obs.imu
+        return imu is not None and math.isfinite(imu.yaw) and obs.t - imu.stamp <= self.gnss.max_imu_age
+
     def _predict(self, obs: Observation, course: float) -> None:
         """x += ds cos(c), y += ds sin(c) with c the rear axle's course (IMU yaw less its slip) less
         the bias, ds from the mean wheel speed over the step; P = F P F^T + Q."""
@@ -259,7 +262,7 @@ class DeadReckoning:
             raise ObservationError(f"dead-reckoned pose not trusted ({self.sigma:.2f} m 1-sigma, "
                                    f"{obs.t - self.last_fix_t:.0f} s since the last reliable fix)")
         imu = obs.imu
-        if imu is None or not math.isfinite(imu.yaw) or obs.t - imu.stamp > self.gnss.max_imu_age:
+        if not self._imu_fresh(obs):
             raise ObservationError("no dead-reckoned pose: no fresh IMU sample")
         dt = max(obs.t - self.t, 0.0)  # carried on to now along the corrected course
         yaw = imu.yaw - self.z[2] - self.rear_slip_gain * obs.speed * imu.yaw_rate
