@@ -265,6 +265,7 @@ class DeadReckoning:
         if not self._imu_fresh(obs):
             raise ObservationError("no dead-reckoned pose: no fresh IMU sample")
         dt = max(obs.t - self.t, 0.0)  # carried on to now along the corrected course
-        yaw = imu.yaw - self.z[2] - self.rear_slip_gain * obs.speed * imu.yaw_rate
+        heading = imu.yaw - self.z[2]  # the IMU yaw less its learned bias (what gnss_pose gives)
+        course = heading - self.rear_slip_gain * obs.speed * imu.yaw_rate
         step = obs.speed * dt
-        return Pose(self.z[0] + step * math.cos(yaw), self.z[1] + step * math.sin(yaw), yaw, obs.speed)
+        return Pose(self.z[0] + step * math.cos(course), self.z[1] + step * math.sin(course), heading, obs.speed)

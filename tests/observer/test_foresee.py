@@ -259,3 +259,18 @@ def test_dead_reckoning_without_a_fresh_imu_sample_is_a_typed_error_not_a_crash(
         dr.update(late, False, False)
         with pytest.raises(ObservationError, match="no fresh IMU sample"):
             dr.pose(late)
+
+
+def test_the_dead_reckoned_pose_carries_the_heading_not_the_slipping_course(tmp_path):
+    """In a turn the rear axle's course differs from the heading by the slip angle: the filter moves
+    along the course, but the pose the trackers steer on has the heading, as ``gnss_pose`` does (a
+    Stanley fed the course saw a heading error that followed its own yaw rate, and oscillated)."""
+    dr, x0, y0, yaw = _started(tmp_path)
+    obs = _obs(0.05, x0 + 0.5 * math.cos(yaw), y0 + 0.5 * math.sin(yaw), yaw, 10.0, gnss_ok=False)
+    turning = Observation(t=obs.t, speed=obs.speed, gnss=obs.gnss, imu=ImuSample(stamp=obs.t, yaw=yaw, yaw_rate=0.3))
+    dr.update(turning, False, False)
+    pose = dr.pose(turning)
+    assert V.rear_slip_gain > 0.0
+    assert pose.yaw == pytest.approx(yaw - dr.z[2], abs=1e-12)  # the IMU yaw less the learned bias
+    slip = V.rear_slip_gain * 10.0 * 0.3
+    assert abs(pose.yaw - (yaw - slip)) > 0.5 * slip
