@@ -18,6 +18,11 @@ class UnknownNameError(HybridtrackError):
         self.valid = valid
 
 
+class PluginError(HybridtrackError):
+    """A tracker factory that cannot be loaded or called: a path that does not import, an entry
+    point that raises, a factory that returns no tracker."""
+
+
 class NmeaError(HybridtrackError):
     """A malformed, truncated or checksum-failing NMEA 0183 sentence."""
 

@@ -1,17 +1,18 @@
-"""World frame: UTM (x = east, y = north, metres) <-> WGS84 (lat, lon in degrees), via pyproj."""
+"""World frame: UTM (x = east, y = north, metres) <-> WGS84 (lat, lon in degrees), via pyproj
+(imported on the first conversion: the trackers import this module and must stay light)."""
 
 from __future__ import annotations
 
 from functools import lru_cache
-
-from pyproj import CRS, Transformer
 
 DEFAULT_UTM_ZONE = 52  # DGIST campus, near 35.70 N, 128.45 E
 DEFAULT_NORTH = True
 
 
 @lru_cache(maxsize=16)
-def _transformers(zone: int, north: bool) -> tuple[Transformer, Transformer]:
+def _transformers(zone: int, north: bool):
+    from pyproj import CRS, Transformer
+
     utm = CRS.from_dict({"proj": "utm", "zone": zone, "south": not north, "ellps": "WGS84"})
     wgs84 = CRS.from_epsg(4326)
     fwd = Transformer.from_crs(wgs84, utm, always_xy=True)
@@ -35,3 +36,19 @@ def utm_to_wgs84(x, y, zone: int = DEFAULT_UTM_ZONE, north: bool = DEFAULT_NORTH
     _, inv = _transformers(zone, north)
     lon, lat = inv.transform(x, y)
     return lat, lon
+
+
+def fix_to_utm(fix, zone: int) -> tuple[float, float]:
+    """The antenna position of a fix in UTM metres (the last few conversions are remembered:
+    trackers running faster than the receiver read the same fix again)."""
+    if not fix.has_position:
+        raise ValueError("fix has no position")
+    if fix.utm is not None:
+        return fix.utm
+    return _utm(fix.lat, fix.lon, zone)
+
+
+@lru_cache(maxsize=8)
+def _utm(lat: float, lon: float, zone: int) -> tuple[float, float]:
+    x, y = wgs84_to_utm(lat, lon, zone)
+    return float(x), float(y)

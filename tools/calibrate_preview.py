@@ -47,7 +47,7 @@ def confusion(runs: list[dict], tracker: str, params: PreviewParams, threshold: 
         if rec["tracker"] != tracker or rec.get("error") or not inputs_reliable(rec):
             continue
         sc = load_scenario(rec["file"])
-        room = Preview(sc.hdmap, IONIQ_ELECTRIC_2020, sc.bank, params, trackers=(tracker,)).room[tracker]
+        room = Preview(sc.hdmap, IONIQ_ELECTRIC_2020, params, trackers=(tracker,)).room[tracker]
         bad = np.flatnonzero(np.isfinite(room) & (room < threshold))  # -inf: no vision path, not geometry
         first = float(bad[0]) * params.grid if len(bad) else None
         if not rec["success"]:

@@ -47,7 +47,7 @@ def job(args):
     ref = simulate(sc, "reference", seed)
     out = {}
     for name, params in VARIANTS.items():
-        m = summarize(simulate(sc, Hybrid("hybrid", CAR, sc, params), seed), ref)
+        m = summarize(simulate(sc, Hybrid(CAR, sc.hdmap, params, "hybrid"), seed), ref)
         out[name] = {"success": m["success"], "rmse_steer_deg": m["rmse_steer_deg"], "switches": m["switches"],
                      "max_switch_jump_deg": m.get("max_switch_jump_deg")}
     return scene, seed, out

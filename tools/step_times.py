@@ -18,7 +18,7 @@ import numpy as np
 
 from hybridtrack.maps.scenario import load_scenario
 from hybridtrack.sim import simulate
-from hybridtrack.trackers.base import make_tracker
+from hybridtrack.trackers import make_tracker
 from hybridtrack.vehicle import IONIQ_ELECTRIC_2020 as CAR
 
 
@@ -38,7 +38,7 @@ class Recorder:
 
 
 def observations(scenario, tracker: str):
-    rec = Recorder(make_tracker(tracker, CAR, scenario))
+    rec = Recorder(make_tracker(tracker, CAR, scenario.hdmap))
     simulate(scenario, rec, 0)
     return [o for o in rec.seen if o.t > 1.0 and (o.lanes is not None or "camera" not in rec.needs)]
 
@@ -58,8 +58,8 @@ def main() -> None:
     sc = load_scenario(sys.argv[1] if len(sys.argv) > 1 else "slight_curve")
     obs = observations(sc, "hybrid")  # has camera, GNSS and IMU data in every cycle
     for name in ("pp-vision", "pp-gps", "stanley-gps"):
-        print(f"{name:12s} {median_us(make_tracker(name, CAR, sc), obs):6.1f} us (median per command)")
-    hybrid = make_tracker("hybrid", CAR, sc)
+        print(f"{name:12s} {median_us(make_tracker(name, CAR, sc.hdmap), obs):6.1f} us (median per command)")
+    hybrid = make_tracker("hybrid", CAR, sc.hdmap)
     inside = [0.0]
     for trk in hybrid.trackers.values():
         inner = trk.command

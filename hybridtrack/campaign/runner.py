@@ -16,11 +16,11 @@ from pathlib import Path
 
 from hybridtrack.campaign.failures import classify, clean, failure_fields, road_curves
 from hybridtrack.campaign.stats import REFERENCE, summarize_campaign
-from hybridtrack.errors import HybridtrackError, UnknownNameError, check_count
+from hybridtrack.errors import HybridtrackError, check_count
 from hybridtrack.maps.scenario import load_scenario
 from hybridtrack.metrics import METRIC_KEYS, summarize
 from hybridtrack.sim.simulator import simulate
-from hybridtrack.trackers.base import tracker_names
+from hybridtrack.trackers.registry import BUILTINS, resolve
 
 SCENARIO_SUFFIXES = (".yaml", ".yml")
 
@@ -106,7 +106,7 @@ def run_campaign(files: list[str | Path], trackers: list[str] | None = None, see
                  progress: Callable[[int, int, str], None] | None = None) -> dict:
     """Every tracker on every (file, seed). Returns {"runs", "summary", "roads", "broken"}:
     ``runs`` in (file, seed, tracker) order, ``broken`` the files that did not load, by name."""
-    trackers = list(trackers or tracker_names())
+    trackers = list(trackers or BUILTINS)
     seeds = list(seeds if seeds is not None else [0])
     if not files:
         raise CampaignError("a campaign needs at least one scenario file")
@@ -115,10 +115,8 @@ def run_campaign(files: list[str | Path], trackers: list[str] | None = None, see
     for s in seeds:
         if isinstance(s, bool) or not isinstance(s, int) or s < 0:
             raise CampaignError(f"noise seeds must be non-negative integers, got {s!r}")
-    valid = tracker_names()
     for t in trackers:
-        if t not in valid:
-            raise UnknownNameError("tracker", t, valid)
+        resolve(t)  # an unknown name, or a plugin that does not load: a typed error before any run
     trackers = list(dict.fromkeys(trackers))  # a tracker named twice runs once
     if REFERENCE not in trackers:
         trackers = [REFERENCE, *trackers]  # every run is judged against it

@@ -51,7 +51,7 @@ def sim(
 ) -> None:
     """Run one tracker on one scenario in closed loop (and the reference driver it is judged against)."""
     from hybridtrack.cli.tables import runs_table
-    from hybridtrack.sim.runner import run_one
+    from hybridtrack.runs.reference import run_one
 
     check_count("--seed", seed, 0)
     record, _ = run_one(scenario, tracker, seed, perception, plot)
@@ -77,11 +77,11 @@ def bench(
     from hybridtrack.cli.tables import comfort_table, comparison_table, paper_table, seeds_table
     from hybridtrack.maps.scenario import builtin_names
     from hybridtrack.metrics.compare import compare
-    from hybridtrack.sim.runner import run_bench
-    from hybridtrack.trackers.base import tracker_names
+    from hybridtrack.runs.reference import run_bench
+    from hybridtrack.trackers.registry import BUILTINS
 
     scenarios_ = scenario or builtin_names()
-    trackers_ = tracker or tracker_names()
+    trackers_ = tracker or list(BUILTINS)
     check_count("--seed", seed, 0)
     check_count("--seeds", seeds)
     check_count("--workers", workers)
@@ -184,9 +184,9 @@ def campaign(
 
     from hybridtrack.campaign.runner import CampaignError, check_counts, discover, run_campaign
     from hybridtrack.cli.tables import campaign_tables
-    from hybridtrack.lanes.pipeline import check_perception
     from hybridtrack.roads import generate_roads, get_profile
-    from hybridtrack.trackers.base import tracker_names
+    from hybridtrack.sim.perception import check_perception
+    from hybridtrack.trackers.registry import BUILTINS
 
     if (folder is None) == (generate is None):
         raise CampaignError("give a folder of scenario files or --generate N, not both and not neither")
@@ -194,7 +194,7 @@ def campaign(
     check_count("--seed", seed, 0)
     get_profile(profile)
     check_perception(perception)
-    trackers_ = tracker or tracker_names()
+    trackers_ = tracker or list(BUILTINS)
     tmp = None
     with Progress(TextColumn("[bold]campaign"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                   TextColumn("{task.description}"), console=err_console, transient=True) as bar:

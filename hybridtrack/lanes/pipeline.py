@@ -135,6 +135,18 @@ class LaneProcessor:
     """The lane pipeline for one camera; ``process`` takes a label image, returns a LaneResult.
 
     The only state is the lane-width estimate (``reset`` restores the configured width).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> proc = LaneProcessor()
+    >>> res = proc.process(np.zeros((590, 1640), dtype=np.uint8), stamp=0.0)  # no lane pixel at all
+    >>> res.path is None, res.lane_reliability
+    (True, 0)
+    >>> proc.process(np.zeros((10, 10), dtype=np.uint8))
+    Traceback (most recent call last):
+    ...
+    hybridtrack.lanes.pipeline.LaneImageError: label image must be 1640 x 590 (W x H, CULane), got 10 x 10
     """
 
     def __init__(self, camera: CameraModel | None = None, topview: TopView | None = None,
@@ -389,36 +401,5 @@ def paper_lane_reliability_px(lpts_u: float, road_width_px: float) -> bool:
     return abs(150.0 - lpts_u) < road_width_px / 5.0
 
 
-def check_perception(perception: str) -> None:
-    """``oracle`` (label images from the map) or ``enet`` (camera images through ENet-SAD)."""
-    if perception not in ("oracle", "enet"):
-        raise HybridtrackError(f"unknown perception {perception!r}; valid: oracle, enet")
-
-
-def make_frame_pipeline(vehicle, perception: str = "oracle"):
-    """A callable turning a camera ``LaneFrame`` into a ``LaneResult`` (used by the simulator)."""
-    check_perception(perception)
-    cam = CameraModel.from_vehicle(vehicle)
-    proc = LaneProcessor(cam)
-    if perception == "enet":  # RGB frame -> ENet-SAD labels at 1/5 scale -> CULane size -> the pipeline
-        from hybridtrack.perception.segmenter import EnetSegmenter
-
-        segmenter = EnetSegmenter()
-
-        def run_enet(frame) -> LaneResult:
-            labels = segmenter.lane_labels(frame.image, cam.width, cam.height)
-            return proc.process(labels, stamp=frame.stamp, validate=False)
-
-        run_enet.processor = proc
-        run_enet.segmenter = segmenter
-        return run_enet
-
-    def run(frame) -> LaneResult:
-        return proc.process(frame.labels, stamp=frame.stamp, validate=False)
-
-    run.processor = proc
-    return run
-
-
-__all__ = ["LaneFit", "LaneImageError", "LaneProcessor", "LaneProcessorConfig", "LaneResult", "make_frame_pipeline",
+__all__ = ["LaneFit", "LaneImageError", "LaneProcessor", "LaneProcessorConfig", "LaneResult",
            "paper_lane_reliability_px", "validate_labels"]

@@ -16,6 +16,7 @@ from typing import NamedTuple
 import numpy as np
 
 from hybridtrack.errors import PathError
+from hybridtrack.geo import DEFAULT_UTM_ZONE
 from hybridtrack.jit import jit
 from hybridtrack.maps.geometry import SAMPLE_SPACING, Polyline
 
@@ -113,6 +114,8 @@ class HDMap:
     lane_width: np.ndarray  # (N,) [m] width of the ego lane
     tags: dict[str, np.ndarray]  # tag -> (N,) bool
     speed_limit: np.ndarray  # (N,) [m/s]
+    utm_zone: int = DEFAULT_UTM_ZONE  # the UTM zone of x, y (GNSS fixes are projected into it)
+    bank: np.ndarray | None = None  # (N,) [rad] road bank angle; None: a flat road
     complex_preview: float = 20.0  # [m] SPEC section 4
     complex_radius: float = 30.0  # [m] R_complex
     _complex: np.ndarray | None = field(default=None, repr=False)
@@ -123,7 +126,9 @@ class HDMap:
 
     def __post_init__(self):
         n = len(self.route.s)
-        for name in ("corridor_left", "corridor_right", "lane_width", "speed_limit"):
+        if self.bank is None:
+            self.bank = np.zeros(n)
+        for name in ("corridor_left", "corridor_right", "lane_width", "speed_limit", "bank"):
             if len(getattr(self, name)) != n:
                 raise ValueError(f"HDMap.{name} must have one value per route sample ({n})")
         self._complex = self._complex_flags()

@@ -58,9 +58,15 @@ class Scenario:
     hdmap: HDMap
     gnss_zones: list[GnssZone]
     start: Start
-    utm_zone: int = DEFAULT_UTM_ZONE
-    bank: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (N,) [rad] road bank angle
     parts: list[tuple[str, float, float]] = field(default_factory=list)  # (name, start s, end s)
+
+    @property
+    def utm_zone(self) -> int:
+        return self.hdmap.utm_zone
+
+    @property
+    def bank(self) -> np.ndarray:  # (N,) [rad] road bank angle
+        return self.hdmap.bank
 
     def speed_at(self, s: float) -> float:
         return float(self.hdmap.speed_limit[self.hdmap.index(s)])
@@ -186,8 +192,32 @@ def _read(name_or_path: str) -> tuple[dict, str]:
 
 
 def load_scenario(name_or_path: str | Path) -> Scenario:
-    """Load a built-in scenario by name, or a scenario file by path."""
+    """Load a built-in scenario by name, or a scenario file by path.
+
+    Examples
+    --------
+    >>> sc = load_scenario("straight")
+    >>> sc.name, round(sc.hdmap.length)
+    ('straight', 200)
+    """
     data, source = _read(str(name_or_path))
+    return _build(data, source)
+
+
+def build_scenario(data: dict, source: str = "<dict>") -> Scenario:
+    """A scenario from the mapping a scenario file holds (docs/scenarios.md), checked as a file
+    is; ``source`` names it in error messages.
+
+    Examples
+    --------
+    >>> sc = build_scenario({"name": "mine", "origin": {"lat": 35.7, "lon": 128.45, "heading_deg": 0},
+    ...                      "lanes": {"width": 3.5, "same_direction": 1, "opposing": 1, "ego": 1},
+    ...                      "road": [{"type": "straight", "length": 100}], "speed": [{"from": 0, "kmh": 30}]})
+    >>> round(sc.hdmap.length), sc.hdmap.utm_zone
+    (100, 52)
+    """
+    if not isinstance(data, dict):
+        raise ScenarioError(f"scenario {source}: the top level must be a mapping of keys, got {type(data).__name__}")
     return _build(data, source)
 
 
@@ -372,10 +402,11 @@ def _build(data: dict, source: str) -> Scenario:
         chk.number(st, "kmh", "start", nonneg=True, hi=160.0)
 
     hdmap = HDMap(route=route, boundaries=boundaries, corridor_left=corridor_left,
-                  corridor_right=corridor_right, lane_width=lane_width, tags=tags, speed_limit=speed_limit)
+                  corridor_right=corridor_right, lane_width=lane_width, tags=tags, speed_limit=speed_limit,
+                  utm_zone=zone, bank=bank)
     desc = data.get("description", "")
     return Scenario(name=name, description=str(desc), source=source, hdmap=hdmap, gnss_zones=gnss,
-                    start=start, utm_zone=zone, bank=bank, parts=data.get("part_names", []))
+                    start=start, parts=data.get("part_names", []))
 
 
 def _selects(which: str, offset: float, kind: str, role: str, width: float) -> bool:

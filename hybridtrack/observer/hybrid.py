@@ -29,10 +29,10 @@ import math
 from dataclasses import dataclass, replace
 
 from hybridtrack.errors import HybridtrackError
-from hybridtrack.maps.scenario import Scenario
+from hybridtrack.maps.hdmap import HDMap
 from hybridtrack.observer.preview import cached_preview
 from hybridtrack.observer.reliability import gps_reliable, lane_reliable
-from hybridtrack.trackers.base import Observation, SteeringCommand, register
+from hybridtrack.trackers.base import Observation, SteeringCommand, require_map
 from hybridtrack.trackers.localization import DeadReckoning, gnss_pose
 from hybridtrack.trackers.pure_pursuit import PP_VISION, PurePursuitGps, PurePursuitVision
 from hybridtrack.trackers.stanley import StanleyGps
@@ -71,24 +71,47 @@ def select(gps_ok: bool, complex_road: bool, lanes_ok: bool) -> str:
 
 
 class Hybrid:
+    """An observer over pp-vision, pp-gps and stanley-gps that hands control to one each cycle.
+
+    Parameters
+    ----------
+    vehicle : VehicleParams
+        The car (its three trackers and the foresight's model use it).
+    hdmap : HDMap
+        The road: the GPS trackers' path, the complex flag of Table 3, the foresight.
+    params : HybridParams, optional
+        ``PAPER`` (Table 3 exactly) or ``IMPROVED`` (None: ``IMPROVED``).
+
+    Examples
+    --------
+    >>> from hybridtrack.maps import load_scenario
+    >>> from hybridtrack.trackers import Observation
+    >>> from hybridtrack.vehicle import IONIQ_ELECTRIC_2020 as car
+    >>> hybrid = Hybrid(car, load_scenario("straight").hdmap, PAPER)
+    >>> cmd = hybrid.command(Observation(t=0.0, speed=10.0))  # no GNSS and no vision path yet
+    >>> cmd.steer is None, cmd.reason
+    (True, 'degraded: GPS unreliable and no vision path')
+    """
+
     needs = frozenset({"gnss", "imu", "camera"})
 
-    def __init__(self, name: str, vehicle: VehicleParams, scenario: Scenario, params: HybridParams):
-        self.name = name
-        self.p = params
+    def __init__(self, vehicle: VehicleParams, hdmap: HDMap, params: HybridParams | None = None,
+                 name: str | None = None):
+        self.p = params = params if params is not None else IMPROVED
+        self.name = name or ("hybrid-paper" if params == PAPER else "hybrid")
         self.rate_hz = params.rate_hz
-        self.hdmap = scenario.hdmap
+        self.hdmap = hdmap = require_map(hdmap, self.name)
         self.trackers = {
             "pp-vision": PurePursuitVision(vehicle, PP_VISION),
-            "pp-gps": PurePursuitGps(vehicle, scenario),
-            "stanley-gps": StanleyGps(vehicle, scenario),
+            "pp-gps": PurePursuitGps(vehicle, hdmap),
+            "stanley-gps": StanleyGps(vehicle, hdmap),
         }
         self.dr = None
         if params.dead_reckoning:
-            self.dr = DeadReckoning(self.hdmap, vehicle.gnss_x, scenario.utm_zone, vehicle.rear_slip_gain)
+            self.dr = DeadReckoning(hdmap, vehicle.gnss_x, hdmap.utm_zone, vehicle.rear_slip_gain)
             for name in ("pp-gps", "stanley-gps"):
                 self.trackers[name].client.pose_source = self.dr.pose
-        self.preview = cached_preview(self.hdmap, vehicle, scenario.bank) if params.foresee else None
+        self.preview = cached_preview(hdmap, vehicle) if params.foresee else None
         self.reset()
 
     def reset(self, steer: float = 0.0) -> None:
@@ -107,10 +130,6 @@ class Hybrid:
         self.switches: list[dict] = []
         if self.dr is not None:
             self.dr.reset()
-
-    @property
-    def last_steer(self) -> float:
-        return self._steer
 
     def _run_all(self, obs: Observation, gps_ok: bool, lanes_reliable: bool) -> None:
         """Every tracker computes its command at its own rate from the same observation (with
@@ -132,8 +151,13 @@ class Hybrid:
                 self._last[name] = SteeringCommand(None, source=name, reason=str(exc))
 
     def _road_is_complex(self) -> bool:
-        s = self.trackers["pp-gps"].client.s  # the station the GPS trackers last matched
+        s = self.station
         return self.hdmap.is_complex(s) if s is not None else False
+
+    @property
+    def station(self) -> float | None:
+        """[m] where on the map the GPS trackers last matched the car (None before their first command)."""
+        return self.trackers["pp-gps"].station
 
     def command(self, obs: Observation) -> SteeringCommand:
         self._v = obs.speed
@@ -193,7 +217,7 @@ class Hybrid:
         wanted = select(gps_ok, complex_road, lanes_ok)
         if dr_ok and not lanes_ok:
             wanted, why = select(True, complex_road, False), why + " dead-reckoning"
-        s = self.trackers["pp-gps"].client.s
+        s = self.station
         pv = self.preview
         if pv is None or s is None:
             return wanted, why
@@ -226,7 +250,7 @@ class Hybrid:
         a = u - k
         y_vision = (1.0 - a) * float(path[k, 1]) + a * float(path[k + 1, 1])
         hd = self.hdmap
-        s = self.trackers["pp-gps"].client.s
+        s = self.station
         i = hd.index(s + AGREEMENT_AT) if s is not None else hd.project(pose.x, pose.y).index
         r = hd.route
         dx, dy = float(r.x[i]) - pose.x, float(r.y[i]) - pose.y
@@ -240,7 +264,7 @@ class Hybrid:
                      v: float) -> float:
         """Blend in the tracker the map will call for: where the complex flag changes less than
         ``anticipate`` seconds ahead, its weight grows from 0 to 1 at the station of the change."""
-        s = self.trackers["pp-gps"].client.s
+        s = self.station
         horizon = max(v, 0.0) * self.p.anticipate
         if s is None or not gps_ok or horizon <= 0.0:
             return steer
@@ -270,11 +294,10 @@ class Hybrid:
         keeps its map match (matched afresh, a road that crosses itself could put the car on the
         other branch)."""
         trk = self.trackers[name]
-        client = getattr(trk, "client", None)
-        s = client.s if client is not None else None
-        trk.reset(self._steer)
-        if client is not None:
-            client.s = s
+        if hasattr(trk, "station"):
+            trk.reset(self._steer, trk.station)
+        else:
+            trk.reset(self._steer)
 
     def _fresh(self, name: str, obs: Observation) -> SteeringCommand:
         try:
@@ -283,11 +306,11 @@ class Hybrid:
             return SteeringCommand(None, source=name, reason=str(exc))
 
 
-@register("hybrid-paper")
-def _make_paper(vehicle: VehicleParams, scenario: Scenario) -> Hybrid:
-    return Hybrid("hybrid-paper", vehicle, scenario, PAPER)
+def make_hybrid_paper(vehicle: VehicleParams, hdmap: HDMap) -> Hybrid:
+    """``hybrid-paper``: Table 3 exactly, instant switch."""
+    return Hybrid(vehicle, hdmap, PAPER, "hybrid-paper")
 
 
-@register("hybrid")
-def _make_improved(vehicle: VehicleParams, scenario: Scenario) -> Hybrid:
-    return Hybrid("hybrid", vehicle, scenario, IMPROVED)
+def make_hybrid(vehicle: VehicleParams, hdmap: HDMap, params: HybridParams | None = None) -> Hybrid:
+    """``hybrid``: ``IMPROVED`` unless ``params`` say otherwise."""
+    return Hybrid(vehicle, hdmap, params if params is not None else IMPROVED, "hybrid")

@@ -28,7 +28,7 @@ from hybridtrack.errors import HybridtrackError
 from hybridtrack.maps.hdmap import MARKING_CODES, HDMap
 from hybridtrack.trackers.localization import N_WAYPOINTS
 from hybridtrack.trackers.pure_pursuit import PP_GPS, PP_VISION, PurePursuit
-from hybridtrack.trackers.stanley import STANLEY, StanleyGps
+from hybridtrack.trackers.stanley import STANLEY, Stanley
 from hybridtrack.units import G
 from hybridtrack.vehicle.actuator import SteeringActuator
 from hybridtrack.vehicle.longitudinal import SpeedController
@@ -63,13 +63,12 @@ class PreviewParams:
 class Preview:
     """Predicted room [m] of the footprint to its limits, per tracker and 1 m station."""
 
-    def __init__(self, hdmap: HDMap, vehicle: VehicleParams, bank: np.ndarray | None = None,
-                 params: PreviewParams | None = None, trackers: tuple[str, ...] = TRACKERS):
+    def __init__(self, hdmap: HDMap, vehicle: VehicleParams, params: PreviewParams | None = None,
+                 trackers: tuple[str, ...] = TRACKERS):
         self.hdmap = hdmap
         self.vehicle = vehicle
         self.p = params or PreviewParams()
-        n = len(hdmap.route.s)
-        self.bank = bank if bank is not None and len(bank) == n else np.zeros(n)
+        self.bank = hdmap.bank
         self.v_plan = SpeedController(hdmap.speed_limit).profile
         self._lines = self._ego_lines()
         self._limits = self._lane_limits()
@@ -158,7 +157,7 @@ class Preview:
         room = np.full(self.n_grid, np.inf)
         lateral = self.lateral[name] = np.full(self.n_grid, np.nan)
         if name == "stanley-gps":
-            stanley = StanleyGps(veh, _MapOnly(hd), STANLEY)
+            stanley = Stanley(veh, STANLEY)
             rate = STANLEY.rate_hz
         else:
             params = PP_VISION if name == "pp-vision" else PP_GPS
@@ -222,7 +221,7 @@ class Preview:
                             state = anchor(i, v)
                             cmd = state[Idx.steer]
                         else:
-                            cmd = pp._cycle(path, 0, len(path), v, 1.0, 0.0, 0.0, 0.0, 0.0)
+                            cmd = pp.steer_window(path, 0, len(path), 0.0, 0.0, 0.0, v)
                     else:  # the pose as the car computes it: the fix of one GNSS period ago carried on
                         fx, fy = fixes[0] if fixes else (x + c * lever, y + sn * lever)
                         yaw_m = yaw + noise.normal(0.0, p.yaw_sigma)
@@ -232,9 +231,9 @@ class Preview:
                         gs = hd.project(gx, gy, s).s
                         rows, lo = hd.waypoints(gs, N_WAYPOINTS)
                         if name == "pp-gps":
-                            cmd = pp._cycle(rows, lo, lo + N_WAYPOINTS, v, c, sn, gx, gy, 1.0)
+                            cmd = pp.steer_window(rows, lo, lo + N_WAYPOINTS, gx, gy, yaw_m, v, 1.0)
                         else:
-                            cmd = stanley.steer_for(rows, gx, gy, yaw_m, v, even=True, window=(lo, lo + N_WAYPOINTS))
+                            cmd = stanley.steer_window(rows, lo, lo + N_WAYPOINTS, gx, gy, yaw_m, v)
                 except HybridtrackError:
                     break  # the route's end: no path ahead
             actuator.push(cmd)
@@ -284,22 +283,13 @@ class Preview:
         return out
 
 
-def cached_preview(hdmap: HDMap, vehicle: VehicleParams, bank: np.ndarray | None = None,
-                   params: PreviewParams | None = None) -> Preview:
+def cached_preview(hdmap: HDMap, vehicle: VehicleParams, params: PreviewParams | None = None) -> Preview:
     """The Preview of a map for a vehicle, computed once per map object (the reference run's
     shadows and the drive of a campaign share the scenario)."""
     key = ("preview", vehicle, params or PreviewParams())
     if key not in hdmap.derived:
-        hdmap.derived[key] = Preview(hdmap, vehicle, bank, params)
+        hdmap.derived[key] = Preview(hdmap, vehicle, params)
     return hdmap.derived[key]
-
-
-class _MapOnly:
-    """What StanleyGps reads from a scenario to build itself: the map (and a UTM zone it does not use here)."""
-
-    def __init__(self, hdmap: HDMap):
-        self.hdmap = hdmap
-        self.utm_zone = 52
 
 
 __all__ = ["TRACKERS", "Preview", "PreviewParams", "cached_preview"]

@@ -16,11 +16,10 @@ from __future__ import annotations
 import datetime as dt
 import math
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 
-from hybridtrack.geo import utm_to_wgs84, wgs84_to_utm
+from hybridtrack.geo import utm_to_wgs84
 from hybridtrack.maps.scenario import GnssZone
 from hybridtrack.sensors.nmea import (
     QUALITY_NONE,
@@ -134,20 +133,6 @@ def sim_time_of(fix: GnssFix) -> float:
     return (fix.time_of_day - epoch_tod) % 86400.0
 
 
-def fix_to_utm(fix: GnssFix, zone: int) -> tuple[float, float]:
-    """The antenna position of a fix in UTM metres (the last few conversions are remembered:
-    trackers running faster than the receiver read the same fix again)."""
-    if not fix.has_position:
-        raise ValueError("fix has no position")
-    if fix.utm is not None:
-        return fix.utm
-    return _utm(fix.lat, fix.lon, zone)
-
-
-@lru_cache(maxsize=8)
-def _utm(lat: float, lon: float, zone: int) -> tuple[float, float]:
-    x, y = wgs84_to_utm(lat, lon, zone)
-    return float(x), float(y)
 
 
 def antenna_to_rear_axle(x: float, y: float, yaw: float, lever_x: float, lever_y: float = 0.0):

@@ -141,6 +141,16 @@ class NmeaReader:
     Malformed, truncated or checksum-failing lines are counted in ``rejected`` (with the last
     reason in ``last_error``) and skipped; they never raise. Sentences other than GGA and RMC are
     counted in ``ignored``. An RMC of the same epoch adds speed, course and date to the fix.
+
+    Examples
+    --------
+    >>> reader = NmeaReader()
+    >>> fix = reader.feed("$GNGGA,132819.60,4134.49795459,N,09345.03431408,W,2,10,0.9,278.161,M,-31.442,M,"
+    ...                   "6.6,0133*6A", stamp=0.0)
+    >>> fix.quality, round(fix.lat, 6), fix.hdop
+    (2, 41.574966, 0.9)
+    >>> reader.feed("$GNGGA,132819.60,4134.4979*00"), reader.rejected  # a broken line is counted, not raised
+    (None, 1)
     """
 
     accepted: int = 0

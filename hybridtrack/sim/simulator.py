@@ -18,15 +18,17 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from hybridtrack.errors import HybridtrackError
-from hybridtrack.lanes.pipeline import check_perception, make_frame_pipeline
+from hybridtrack.geo import fix_to_utm
 from hybridtrack.maps.scenario import Scenario, load_scenario
 from hybridtrack.perception.render import RgbCamera
 from hybridtrack.sensors.camera import CameraFaults, CameraModel, OracleSegmenter
-from hybridtrack.sensors.gnss import GnssConfig, SimulatedGnss, fix_to_utm, rear_axle_to_antenna, sim_time_of
+from hybridtrack.sensors.gnss import GnssConfig, SimulatedGnss, rear_axle_to_antenna, sim_time_of
 from hybridtrack.sensors.imu import ImuConfig, SimulatedImu
 from hybridtrack.sensors.nmea import NmeaReader
+from hybridtrack.sim.perception import check_perception, make_frame_pipeline
 from hybridtrack.sim.result import SAFE_STATES, LaneTrace, ShadowTrace, SimResult
-from hybridtrack.trackers.base import Observation, SteeringCommand, Tracker, make_tracker
+from hybridtrack.trackers.base import Observation, SteeringCommand, Tracker
+from hybridtrack.trackers.registry import make_tracker
 from hybridtrack.units import G
 from hybridtrack.vehicle.actuator import SteeringActuator
 from hybridtrack.vehicle.longitudinal import SpeedController, SpeedControllerParams
@@ -70,8 +72,11 @@ def simulate(scenario: Scenario | str, tracker: str | Tracker, seed: int = 0, *,
     cfg = config or SimConfig()
     sc = load_scenario(scenario) if isinstance(scenario, str) else scenario
     check_perception(perception)  # before anything is built, with or without a camera
-    driver = make_tracker(tracker, vehicle, sc) if isinstance(tracker, str) else tracker
-    shadow_trackers = [make_tracker(n, vehicle, sc) for n in (shadows or [])]
+    driver = make_tracker(tracker, vehicle, sc.hdmap) if isinstance(tracker, str) else tracker
+    shadow_trackers = [make_tracker(n, vehicle, sc.hdmap) for n in (shadows or [])]
+    # the names the results are filed under: as asked for (a plugin's path, an entry point's name)
+    label = {id(driver): tracker if isinstance(tracker, str) else driver.name,
+             **{id(t_): n for t_, n in zip(shadow_trackers, shadows or [], strict=True)}}
     everyone = [driver, *shadow_trackers]
     needs = set().union(*(t.needs for t in everyone))
     if cfg.camera not in ("auto", "on", "off"):
@@ -117,7 +122,7 @@ def simulate(scenario: Scenario | str, tracker: str | Tracker, seed: int = 0, *,
     rec = {k: [] for k in ("t", "x", "y", "yaw", "v", "steer", "steer_cmd", "yaw_rate", "slip", "accel",
                            "s", "lateral", "path_yaw", "active", "safe", "gq", "hdop")}
     active_names = [driver.name]
-    shadow_rec = {t_.name: ([], [], [], []) for t_ in shadow_trackers}
+    shadow_rec = {label[id(t_)]: ([], [], [], []) for t_ in shadow_trackers}
     control_t, control_us = [], []
     shadow_errors: dict[str, str] = {}
     lane_results, lane_arrivals, dropped_frames = [], [], 0
@@ -214,7 +219,7 @@ def simulate(scenario: Scenario | str, tracker: str | Tracker, seed: int = 0, *,
                 try:
                     cmd = _safe_command(trk, o)
                 except Exception as exc:  # noqa: BLE001
-                    shadow_errors.setdefault(trk.name, f"{type(exc).__name__}: {exc}")
+                    shadow_errors.setdefault(label[id(trk)], f"{type(exc).__name__}: {exc}")
                     cmd = SteeringCommand(None, source=trk.name, reason="crashed")
             elapsed = (time.perf_counter_ns() - t0) / 1e3
             if trk is driver:
@@ -231,7 +236,7 @@ def simulate(scenario: Scenario | str, tracker: str | Tracker, seed: int = 0, *,
                 if safe in (1, 2) and t - last_ok_t > cfg.hold_time:
                     safe = 2
             else:
-                tr = shadow_rec[trk.name]
+                tr = shadow_rec[label[id(trk)]]
                 tr[0].append(t)
                 tr[1].append(proj.s)
                 tr[2].append(cmd.steer if cmd.ok else np.nan)
@@ -262,7 +267,7 @@ def simulate(scenario: Scenario | str, tracker: str | Tracker, seed: int = 0, *,
     shadows_out = {name: ShadowTrace(*(np.asarray(a, dtype=float) for a in tr))
                    for name, tr in shadow_rec.items()}
     return SimResult(
-        scenario=sc, vehicle=vehicle, tracker=driver.name, seed=seed, perception=perception,
+        scenario=sc, vehicle=vehicle, tracker=label[id(driver)], seed=seed, perception=perception,
         t=arr["t"], x=arr["x"], y=arr["y"], yaw=arr["yaw"], v=arr["v"], steer=arr["steer"],
         steer_cmd=arr["steer_cmd"], yaw_rate=arr["yaw_rate"], slip=arr["slip"], accel=arr["accel"],
         s=arr["s"], lateral=arr["lateral"], path_yaw=arr["path_yaw"], active=arr["active"].astype(int),

@@ -1,24 +1,27 @@
-"""The one interface every tracker (and the observer) implements, and the open tracker registry.
+"""The one interface every tracker (and the observer) implements, and the checks of a direct call.
 
-A tracker turns an ``Observation`` (time-stamped sensor data plus the map) into a
-``SteeringCommand`` (a road-wheel angle, or "no command" with the reason). Its state (filters,
-previous steering) is explicit and ``reset`` puts it back, optionally at a given steering
-angle for a bumpless handover.
+A tracker turns an ``Observation`` (time-stamped sensor data) into a ``SteeringCommand`` (a
+road-wheel angle, or "no command" with the reason). Its state (filters, previous steering) is
+explicit and ``reset`` puts it back, optionally at a given steering angle for a bumpless
+handover. The algorithms also take a path and a pose directly (``steer``); ``check_call``
+validates such a call.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, NamedTuple, Protocol
 
-from hybridtrack.errors import UnknownNameError
+import numpy as np
+
+from hybridtrack.errors import HybridtrackError, ObservationError
+from hybridtrack.trackers.geometry import check_path
 
 if TYPE_CHECKING:
-    from hybridtrack.maps.scenario import Scenario
+    from hybridtrack.maps.hdmap import HDMap
     from hybridtrack.sensors.imu import ImuSample
     from hybridtrack.sensors.nmea import GnssFix
-    from hybridtrack.vehicle.params import VehicleParams
     from hybridtrack.vehicle.state import VehicleState
 
 
@@ -55,37 +58,34 @@ class Tracker(Protocol):
     def command(self, obs: Observation) -> SteeringCommand: ...
 
 
-TrackerFactory = Callable[["VehicleParams", "Scenario"], Tracker]
-_REGISTRY: dict[str, TrackerFactory] = {}
+def check_call(path, pose, speed, dt) -> tuple[np.ndarray, float, float, float, float, float | None]:
+    """The arguments of ``steer(path, pose, speed, dt)`` checked: (path, x, y, yaw, speed, dt), or
+    PathError / ObservationError naming what is wrong."""
+    path = check_path(path)
+    try:
+        x, y, yaw = (float(v) for v in pose)
+    except (TypeError, ValueError) as exc:
+        raise ObservationError(f"pose must be (x, y, yaw), got {pose!r}") from exc
+    speed = float(speed)
+    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(yaw)):
+        raise ObservationError(f"pose is not finite: {(x, y, yaw)}")
+    if not math.isfinite(speed):
+        raise ObservationError(f"speed is not finite: {speed}")
+    if dt is not None:
+        dt = float(dt)
+        if not (math.isfinite(dt) and dt > 0.0):
+            raise ObservationError(f"dt must be a positive time in seconds, got {dt}")
+    return path, x, y, yaw, speed, dt
 
 
-def register(name: str) -> Callable[[TrackerFactory], TrackerFactory]:
-    """Decorator: add a tracker factory under ``name`` (the next trackers only add entries)."""
-
-    def deco(factory: TrackerFactory) -> TrackerFactory:
-        _REGISTRY[name] = factory
-        return factory
-
-    return deco
+def nearest_index(path: np.ndarray, x: float, y: float) -> int:
+    """The index of the path point nearest to (x, y), where a path is read from (windowing)."""
+    return int(np.argmin((path[:, 0] - x) ** 2 + (path[:, 1] - y) ** 2))
 
 
-ORDER = ("reference", "pp-vision", "pp-gps", "stanley-gps", "hybrid-paper", "hybrid")  # SPEC section 10
-
-
-def tracker_names() -> list[str]:
-    """Registered trackers: the SPEC's in its order, then any others in registration order."""
-    _load_builtins()
-    return sorted(_REGISTRY, key=lambda n: ORDER.index(n) if n in ORDER else len(ORDER))
-
-
-def make_tracker(name: str, params: VehicleParams, scenario: Scenario) -> Tracker:
-    _load_builtins()
-    if name not in _REGISTRY:
-        raise UnknownNameError("tracker", name, tracker_names())
-    return _REGISTRY[name](params, scenario)
-
-
-def _load_builtins() -> None:
-    # importing the modules registers their trackers
-    from hybridtrack.observer import hybrid  # noqa: F401
-    from hybridtrack.trackers import pure_pursuit, reference, stanley  # noqa: F401
+def require_map(hdmap: HDMap | None, tracker: str) -> HDMap:
+    """A GPS tracker's map, or a typed error (its factory got None or something else)."""
+    if hdmap is None or not hasattr(hdmap, "waypoints"):
+        raise HybridtrackError(f"{tracker} needs an HDMap (hybridtrack.maps.HDMap), got {type(hdmap).__name__}; "
+                               f"without a map, use the path-agnostic algorithm's steer(path, pose, speed)")
+    return hdmap

@@ -32,8 +32,10 @@ class PidFilter:
         """Start at ``delta`` with no error (bumpless start)."""
         self.out, self.integral, self.previous_error = delta, 0.0, 0.0
 
-    def __call__(self, raw: float) -> float:
-        dt, clamp = self.dt, self.i_clamp
+    def __call__(self, raw: float, dt: float | None = None) -> float:
+        """One step towards ``raw``; ``dt`` [s] since the last step (None: the configured period)."""
+        dt = self.dt if dt is None else dt
+        clamp = self.i_clamp
         e = raw - self.out
         i = self.integral + e * dt
         i = clamp if i > clamp else -clamp if i < -clamp else i  # min/max, without two calls a cycle

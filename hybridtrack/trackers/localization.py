@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 from hybridtrack.errors import ObservationError
-from hybridtrack.sensors.gnss import fix_to_utm
+from hybridtrack.geo import fix_to_utm
 from hybridtrack.trackers.base import Observation
 from hybridtrack.units import wrap_angle
 
@@ -79,8 +79,9 @@ class GpsPathClient:
         self.pose_source = None  # a callable obs -> Pose instead of the GNSS pose (the hybrid's dead reckoning)
         self.reset()
 
-    def reset(self) -> None:
-        self.s: float | None = None  # [m] the station last matched
+    def reset(self, station: float | None = None) -> None:
+        """Forget the map match (or keep ``station`` [m] as the one to follow from)."""
+        self.s: float | None = station  # [m] the station last matched
 
     def locate(self, obs: Observation):
         """(pose, rows, lo): the map's 30 waypoints ahead are rows[lo : lo + 30] (UTM, see

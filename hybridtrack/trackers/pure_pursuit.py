@@ -10,16 +10,19 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from hybridtrack.errors import ObservationError, PathError
-from hybridtrack.maps.scenario import Scenario
-from hybridtrack.trackers.base import Observation, SteeringCommand, register
+from hybridtrack.trackers.base import Observation, SteeringCommand, check_call, nearest_index, require_map
 from hybridtrack.trackers.filters import PidFilter, rate_compensate
-from hybridtrack.trackers.geometry import _target, check_path, lookahead_distance, pure_pursuit_angle
+from hybridtrack.trackers.geometry import _target, lookahead_distance, pure_pursuit_angle
 from hybridtrack.trackers.localization import N_WAYPOINTS, GpsPathClient, LocalizationParams, check_motion
-from hybridtrack.vehicle.params import VehicleParams
+from hybridtrack.vehicle.params import IONIQ_ELECTRIC_2020, VehicleParams
+
+if TYPE_CHECKING:
+    from hybridtrack.maps.hdmap import HDMap
 
 
 @dataclass(frozen=True)
@@ -45,13 +48,31 @@ PP_GPS = PurePursuitParams(rate_hz=10.0, kp=1.5, ki=0.13, kd=0.03)
 
 
 class PurePursuit:
-    """The shared core: a vehicle-frame path and the speed in, a filtered steering angle out."""
+    """Pure pursuit, path-agnostic: a path, a pose and a speed in, a filtered steering angle out.
 
+    Parameters
+    ----------
+    vehicle : VehicleParams, optional
+        Wheelbase, steering limit and understeer gradient (None: the Ioniq of SPEC section 2).
+    params : PurePursuitParams, optional
+        Filter gains and rate (None: the tuned ``PP_VISION``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> pp = PurePursuit()
+    >>> path = np.column_stack([np.arange(0.0, 40.0), np.full(40, 1.0)])  # a line 1 m to the left
+    >>> cmd = pp.steer(path, (0.0, 0.0, 0.0), 10.0)
+    >>> cmd.steer > 0.0, cmd.source
+    (True, 'pure-pursuit')
+    """
+
+    name = "pure-pursuit"
     needs: frozenset[str] = frozenset()
 
-    def __init__(self, vehicle: VehicleParams, params: PurePursuitParams):
-        self.vehicle = vehicle
-        self.p = params
+    def __init__(self, vehicle: VehicleParams | None = None, params: PurePursuitParams | None = None):
+        self.vehicle = vehicle = vehicle if vehicle is not None else IONIQ_ELECTRIC_2020
+        self.p = params = params if params is not None else PP_VISION
         self.rate_hz = params.rate_hz
         self._pid = PidFilter(params.kp, params.ki, params.kd, 1.0 / params.rate_hz, params.i_clamp)
         # read every cycle: kept as plain attributes
@@ -63,44 +84,60 @@ class PurePursuit:
         """Explicit state: the filter and the previous steering; ``steer`` for a bumpless start."""
         self._pid.reset(steer)
         self._steer = steer
-        self.last_target: tuple[float, float] | None = None
 
-    @property
-    def last_steer(self) -> float:
-        return self._steer
+    def steer(self, path, pose=(0.0, 0.0, 0.0), speed: float = 0.0, dt: float | None = None) -> SteeringCommand:
+        """One cycle.
 
-    def steer_for(self, path: np.ndarray, v: float, shift_x: float = 0.0, checked: bool = False,
-                  pose: tuple[float, float, float] | None = None, spacing: float | None = None) -> float:
-        """One cycle on a path (near to far) at speed v [m/s]; raises PathError.
+        Parameters
+        ----------
+        path : (N, 2) array_like
+            Points ordered along the path [m]; read from the point nearest to the rear axle on
+            (a path that starts behind the car is windowed, not refused).
+        pose : (x, y, yaw)
+            The rear axle in the path's frame [m, m, rad]; (0, 0, 0) for a vehicle-frame path.
+        speed : float
+            [m/s]
+        dt : float, optional
+            [s] since the previous call (None: 1 / ``rate_hz``); the filter and the rate limit use it.
 
-        The path is in the vehicle frame, or in the world frame with ``pose`` (x, y, yaw of the
-        rear axle). ``shift_x`` [m]: how far the car has driven since the path was measured;
-        ``checked``: the path comes from the HD map, whose waypoints were validated when it was
-        built; ``spacing`` [m]: the points' spacing along the path from the rear axle on, if known
-        (the target search then starts near ld)."""
-        if not math.isfinite(v):
-            raise ObservationError(f"speed is not finite: {v}")
-        if not checked:
-            path = check_path(path)
-        if pose is None:
-            return self._cycle(path, 0, len(path), v, 1.0, 0.0, shift_x, 0.0, spacing or 0.0)
-        c, s = math.cos(pose[2]), math.sin(pose[2])
-        return self._cycle(path, 0, len(path), v, c, s, pose[0], pose[1], spacing or 0.0)
+        Raises
+        ------
+        PathError
+            A path that is not (N, 2), has fewer than two points, NaN or repeated points, or
+            lies wholly behind the rear axle.
+        ObservationError
+            A non-finite pose, speed or dt.
+        """
+        path, x, y, yaw, speed, dt = check_call(path, pose, speed, dt)
+        lo = nearest_index(path, x, y)
+        return SteeringCommand(self._cycle(path, lo, len(path), speed, math.cos(yaw), math.sin(yaw), x, y, 0.0, dt),
+                               self.name)
+
+    def steer_window(self, rows: np.ndarray, lo: int, hi: int, x: float, y: float, yaw: float, v: float,
+                     spacing: float = 0.0) -> float:
+        """One cycle on rows[lo:hi] of a path already checked (the HD map's waypoints, the lane
+        pipeline's 31 points), for a rear axle at (x, y, yaw), without checks: the fast path.
+        ``spacing`` [m]: the points' spacing from the rear axle on, if known (0: unknown)."""
+        return self._cycle(rows, lo, hi, v, math.cos(yaw), math.sin(yaw), x, y, spacing)
 
     def _cycle(self, rows, lo: int, hi: int, v: float, c: float, s: float, ox: float, oy: float,
-               spacing: float) -> float:
-        """``steer_for`` on the checked path rows[lo:hi], read from (ox, oy) and rotated by the yaw
-        (c = cos, s = sin); positional, as it runs every cycle."""
+               spacing: float, dt: float | None = None) -> float:
+        """One cycle on the checked path rows[lo:hi], read from (ox, oy) and rotated by the yaw
+        (c = cos, s = sin); positional, as it runs every cycle. ``spacing`` [m]: the points'
+        spacing along the path from the rear axle on, if known (the target search then starts
+        near ld)."""
         ld = lookahead_distance(v if v > 0.0 else 0.0)  # (conditionals: min / max calls cost here)
         start = int(ld / spacing) - 3 if spacing else 0
         tx, ty = _target(rows, lo, hi, ld, c, s, ox, oy, start)  # geometry.target_point's scan
         if tx <= 0.0:
             raise PathError("the target point is behind the rear axle")
-        self.last_target = (tx, ty)
         raw = pure_pursuit_angle(tx, ty, self._wheelbase)
         # the understeer for the arc's curvature 2 sin(alpha) / ld = 2 ty / ld^2, at v^2 * kappa
         raw += self._k_us * v * v * 2.0 * ty / (tx * tx + ty * ty)
-        limited = rate_compensate(self._pid(raw), self._steer, self._threshold)
+        if dt is None:
+            limited = rate_compensate(self._pid(raw), self._steer, self._threshold)
+        else:
+            limited = rate_compensate(self._pid(raw, dt), self._steer, self.p.max_rate * dt)
         lim = self._max_steer
         self._steer = lim if limited > lim else -lim if limited < -lim else limited
         return self._steer
@@ -128,19 +165,35 @@ class PurePursuitVision(PurePursuit):
 
 
 class PurePursuitGps(PurePursuit):
-    """``pp-gps``: Pure pursuit on the HD map's 30-point global path in the vehicle frame."""
+    """``pp-gps``: Pure pursuit on the HD map's 30-point global path in the vehicle frame.
+
+    Examples
+    --------
+    >>> from hybridtrack.maps import build_scenario
+    >>> road = build_scenario({"name": "r", "origin": {"lat": 35.7, "lon": 128.45, "heading_deg": 0},
+    ...     "lanes": {"width": 3.5, "same_direction": 1, "opposing": 1, "ego": 1},
+    ...     "road": [{"type": "straight", "length": 100}], "speed": [{"from": 0, "kmh": 30}]})
+    >>> PurePursuitGps(IONIQ_ELECTRIC_2020, road.hdmap).rate_hz
+    10.0
+    """
 
     name = "pp-gps"
     needs = frozenset({"gnss", "imu"})
 
-    def __init__(self, vehicle: VehicleParams, scenario: Scenario, params: PurePursuitParams = PP_GPS,
+    def __init__(self, vehicle: VehicleParams, hdmap: HDMap, params: PurePursuitParams | None = None,
                  localization: LocalizationParams | None = None):
-        self.client = GpsPathClient(scenario.hdmap, vehicle.gnss_x, scenario.utm_zone, localization)
-        super().__init__(vehicle, params)
+        self.client = GpsPathClient(require_map(hdmap, self.name), vehicle.gnss_x, hdmap.utm_zone, localization)
+        super().__init__(vehicle, params if params is not None else PP_GPS)
 
-    def reset(self, steer: float = 0.0) -> None:
+    def reset(self, steer: float = 0.0, station: float | None = None) -> None:
+        """As ``Tracker.reset``; ``station`` [m]: keep following the map from there."""
         super().reset(steer)
-        self.client.reset()
+        self.client.reset(station)
+
+    @property
+    def station(self) -> float | None:
+        """[m] the station on the map the last command matched (None before the first)."""
+        return self.client.s
 
     def command(self, obs: Observation) -> SteeringCommand:
         pose, rows, lo = self.client.locate(obs)
@@ -150,11 +203,12 @@ class PurePursuitGps(PurePursuit):
         return SteeringCommand(steer, self.name)
 
 
-@register("pp-vision")
-def _make_vision(vehicle: VehicleParams, scenario: Scenario) -> PurePursuitVision:
-    return PurePursuitVision(vehicle, PP_VISION)
+def make_pp_vision(vehicle: VehicleParams, hdmap: HDMap | None = None, params: PurePursuitParams | None = None
+                   ) -> PurePursuitVision:
+    """The ``pp-vision`` factory (it needs no map)."""
+    return PurePursuitVision(vehicle, params)
 
 
-@register("pp-gps")
-def _make_gps(vehicle: VehicleParams, scenario: Scenario) -> PurePursuitGps:
-    return PurePursuitGps(vehicle, scenario)
+def make_pp_gps(vehicle: VehicleParams, hdmap: HDMap, params: PurePursuitParams | None = None,
+                localization: LocalizationParams | None = None) -> PurePursuitGps:
+    return PurePursuitGps(vehicle, hdmap, params, localization)

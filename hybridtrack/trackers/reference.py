@@ -20,12 +20,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from hybridtrack.errors import ObservationError
-from hybridtrack.maps.scenario import Scenario
-from hybridtrack.trackers.base import Observation, SteeringCommand, register
+from hybridtrack.trackers.base import Observation, SteeringCommand, require_map
 from hybridtrack.units import G, wrap_angle
 from hybridtrack.vehicle.params import VehicleParams
+
+if TYPE_CHECKING:
+    from hybridtrack.maps.hdmap import HDMap
 
 
 @dataclass(frozen=True)
@@ -42,11 +45,10 @@ class ReferenceDriver:
     name = "reference"
     needs = frozenset({"truth"})
 
-    def __init__(self, vehicle: VehicleParams, scenario: Scenario,
-                 params: ReferenceDriverParams | None = None):
+    def __init__(self, vehicle: VehicleParams, hdmap: HDMap, params: ReferenceDriverParams | None = None):
         self.vehicle = vehicle
-        self.hdmap = scenario.hdmap
-        self.bank = scenario.bank
+        self.hdmap = require_map(hdmap, self.name)
+        self.bank = hdmap.bank
         self.p = params or ReferenceDriverParams()
         self.rate_hz = self.p.rate_hz
         self.reset()
@@ -54,10 +56,6 @@ class ReferenceDriver:
     def reset(self, steer: float = 0.0) -> None:
         self._steer = steer
         self._s: float | None = None
-
-    @property
-    def last_steer(self) -> float:
-        return self._steer
 
     def command(self, obs: Observation) -> SteeringCommand:
         st = obs.truth
@@ -71,7 +69,7 @@ class ReferenceDriver:
         ip = self.hdmap.index(proj.s + v * p.t_preview)
         kappa = float(route.kappa[ip])
         # the tyres carry the lateral acceleration that the road's bank does not
-        a_tyres = v * v * kappa - G * math.sin(float(self.bank[ip])) if len(self.bank) else v * v * kappa
+        a_tyres = v * v * kappa - G * math.sin(float(self.bank[ip]))
         delta_ff = math.atan(veh.wheelbase * kappa) + veh.understeer_gradient * a_tyres
         d = max(p.d_min, v * p.t_distance)
         # course of the rear axle (its velocity direction), not the yaw: with body slip in a curve
@@ -87,6 +85,6 @@ class ReferenceDriver:
         return SteeringCommand(self._steer, source=self.name)
 
 
-@register("reference")
-def _make(vehicle: VehicleParams, scenario: Scenario) -> ReferenceDriver:
-    return ReferenceDriver(vehicle, scenario)
+def make_reference(vehicle: VehicleParams, hdmap: HDMap, params: ReferenceDriverParams | None = None
+                   ) -> ReferenceDriver:
+    return ReferenceDriver(vehicle, hdmap, params)

@@ -18,7 +18,6 @@ import math
 from functools import lru_cache
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from hybridtrack.jit import jit
 
@@ -81,6 +80,8 @@ def resample(points: np.ndarray, step: float = 0.1) -> tuple[np.ndarray, np.ndar
         deriv = d @ points
         return samples, np.arctan2(deriv[:, 1], deriv[:, 0])
     s = np.concatenate([[0.0], np.cumsum(seg)])
+    from scipy.interpolate import CubicSpline  # (only for uneven points: scipy costs 0.3 s to import)
+
     spline = CubicSpline(s, points, bc_type="natural")
     grid = np.arange(0.0, s[-1], step)
     samples = spline(grid)

@@ -13,17 +13,18 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from hybridtrack.errors import ObservationError
-from hybridtrack.maps.scenario import Scenario
-from hybridtrack.trackers.base import Observation, SteeringCommand, register
-from hybridtrack.trackers.geometry import check_path
+from hybridtrack.trackers.base import Observation, SteeringCommand, check_call, require_map
 from hybridtrack.trackers.localization import N_WAYPOINTS, GpsPathClient, LocalizationParams
 from hybridtrack.trackers.spline import is_even, nearest_sample, resample
 from hybridtrack.units import wrap_angle
-from hybridtrack.vehicle.params import VehicleParams
+from hybridtrack.vehicle.params import IONIQ_ELECTRIC_2020, VehicleParams
+
+if TYPE_CHECKING:
+    from hybridtrack.maps.hdmap import HDMap
 
 
 @dataclass(frozen=True)
@@ -53,42 +54,59 @@ def nearest_on_spline(points: np.ndarray, x: float, y: float, step: float = 0.1)
     return float(samples[i, 0]), float(samples[i, 1]), float(yaw[i])
 
 
-class StanleyGps:
-    name = "stanley-gps"
-    needs = frozenset({"gnss", "imu"})
+class Stanley:
+    """Stanley, path-agnostic (paper equations 3-4): a path, a pose and a speed in, a steering
+    angle out (no filter: ``dt`` changes nothing).
 
-    def __init__(self, vehicle: VehicleParams, scenario: Scenario, params: StanleyParams = STANLEY,
-                 localization: LocalizationParams | None = None):
-        self.vehicle = vehicle
-        self.client = GpsPathClient(scenario.hdmap, vehicle.gnss_x, scenario.utm_zone, localization)
-        self.p = params
-        self.rate_hz = params.rate_hz
+    Parameters
+    ----------
+    vehicle : VehicleParams, optional
+        Wheelbase and steering limit (None: the Ioniq of SPEC section 2).
+    params : StanleyParams, optional
+        Gains (None: the tuned ``STANLEY``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> st = Stanley()
+    >>> path = np.column_stack([np.arange(-10.0, 30.0), np.full(40, 0.5)])  # starts behind the car
+    >>> cmd = st.steer(path, (0.0, 0.0, 0.0), 5.0)
+    >>> cmd.steer > 0.0, cmd.source
+    (True, 'stanley')
+    """
+
+    name = "stanley"
+    needs: frozenset[str] = frozenset()
+
+    def __init__(self, vehicle: VehicleParams | None = None, params: StanleyParams | None = None):
+        self.vehicle = vehicle = vehicle if vehicle is not None else IONIQ_ELECTRIC_2020
+        self.p = params if params is not None else STANLEY
+        self.rate_hz = self.p.rate_hz
         self._wheelbase, self._max_steer = vehicle.wheelbase, vehicle.max_steer  # read every cycle
         self.reset()
 
     def reset(self, steer: float = 0.0) -> None:
         self._steer = steer
-        self.client.reset()
 
-    @property
-    def last_steer(self) -> float:
-        return self._steer
+    def steer(self, path, pose=(0.0, 0.0, 0.0), speed: float = 0.0, dt: float | None = None) -> SteeringCommand:
+        """One cycle: ``path`` (N, 2) ordered along the path, ``pose`` (x, y, yaw) of the rear axle in
+        its frame, ``speed`` [m/s]; ``dt`` is accepted for the common interface. The nearest
+        point is searched on the whole path (resampled every ``params.step``), so a path that
+        starts behind the car needs no windowing. PathError / ObservationError on bad input."""
+        path, x, y, yaw, speed, dt = check_call(path, pose, speed, dt)
+        return SteeringCommand(self._steer_at(path, x, y, yaw, speed, None), self.name)
 
-    def steer_for(self, path: np.ndarray, x: float, y: float, yaw: float, v: float, even: bool | None = None,
-                  window: tuple[int, int] | None = None) -> float:
-        """One cycle on a UTM path for a rear axle at (x, y) with ``yaw`` at speed v.
+    def steer_window(self, rows: np.ndarray, lo: int, hi: int, x: float, y: float, yaw: float, v: float) -> float:
+        """One cycle on the evenly spaced rows[lo:hi] (the HD map's validated waypoints, from the
+        rear axle's on), without checks: the GPS trackers' fast path."""
+        return self._steer_at(rows, x, y, yaw, v, (lo, hi))
 
-        ``even``: the path's points are evenly spaced, as the HD map's validated waypoints are
-        (then the path is not checked again); None: check the path and its spacing. ``window``
-        (lo, hi), with ``even``: the path is path[lo:hi]."""
-        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(yaw) and math.isfinite(v)):
-            raise ObservationError(f"pose or speed is not finite: {(x, y, yaw, v)}")
-        if even is None:
-            path = check_path(path)
+    def _steer_at(self, path: np.ndarray, x: float, y: float, yaw: float, v: float,
+                  window: tuple[int, int] | None) -> float:
         fx = x + self._wheelbase * math.cos(yaw)
         fy = y + self._wheelbase * math.sin(yaw)
-        if even:  # the map path starts at the rear axle's waypoint: the front axle is about L further on
-            lo, hi = window or (0, len(path))
+        if window is not None:  # the map path starts at the rear axle's waypoint: the front axle is about L further on
+            lo, hi = window
             px, py, path_yaw = nearest_sample(path, fx, fy, self.p.step, round(self._wheelbase), lo, hi - lo)
         else:
             px, py, path_yaw = nearest_on_spline(path, fx, fy, self.p.step)
@@ -99,12 +117,34 @@ class StanleyGps:
         self._steer = lim if delta > lim else -lim if delta < -lim else delta
         return self._steer
 
+
+class StanleyGps(Stanley):
+    """``stanley-gps``: Stanley on the HD map's path, located with GNSS and IMU."""
+
+    name = "stanley-gps"
+    needs = frozenset({"gnss", "imu"})
+
+    def __init__(self, vehicle: VehicleParams, hdmap: HDMap, params: StanleyParams | None = None,
+                 localization: LocalizationParams | None = None):
+        self.client = GpsPathClient(require_map(hdmap, self.name), vehicle.gnss_x, hdmap.utm_zone, localization)
+        super().__init__(vehicle, params)
+
+    def reset(self, steer: float = 0.0, station: float | None = None) -> None:
+        """As ``Tracker.reset``; ``station`` [m]: keep following the map from there."""
+        super().reset(steer)
+        self.client.reset(station)
+
+    @property
+    def station(self) -> float | None:
+        """[m] the station on the map the last command matched (None before the first)."""
+        return self.client.s
+
     def command(self, obs: Observation) -> SteeringCommand:
         pose, rows, lo = self.client.locate(obs)  # map waypoints: evenly spaced along the route
-        steer = self.steer_for(rows, pose.x, pose.y, pose.yaw, pose.v, even=True, window=(lo, lo + N_WAYPOINTS))
-        return SteeringCommand(steer, self.name)
+        return SteeringCommand(self._steer_at(rows, pose.x, pose.y, pose.yaw, pose.v, (lo, lo + N_WAYPOINTS)),
+                               self.name)
 
 
-@register("stanley-gps")
-def _make(vehicle: VehicleParams, scenario: Scenario) -> StanleyGps:
-    return StanleyGps(vehicle, scenario)
+def make_stanley_gps(vehicle: VehicleParams, hdmap: HDMap, params: StanleyParams | None = None,
+                     localization: LocalizationParams | None = None) -> StanleyGps:
+    return StanleyGps(vehicle, hdmap, params, localization)

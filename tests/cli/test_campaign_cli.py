@@ -8,7 +8,9 @@ import pytest
 
 from hybridtrack.campaign import run_campaign
 from hybridtrack.campaign.runner import CampaignError
-from hybridtrack.trackers.base import _REGISTRY, SteeringCommand, make_tracker, register
+from hybridtrack.maps import load_scenario
+from hybridtrack.trackers import SteeringCommand, make_tracker, register
+from hybridtrack.trackers.registry import unregister
 from tests.cli.test_cli import run_cli
 
 
@@ -91,12 +93,12 @@ class _Crash:
 
 
 def test_a_run_that_crashes_is_an_error_record_not_a_lost_run(tmp_path):
-    register("crash-test")(lambda vehicle, scenario: _Crash())
+    register("crash-test")(lambda vehicle, hdmap: _Crash())
     try:
         f = _builtin("straight", tmp_path)
         out = run_campaign([f], ["reference", "crash-test", "pp-gps"], [0], workers=1)
     finally:
-        _REGISTRY.pop("crash-test")
+        unregister("crash-test")
     crash = next(r for r in out["runs"] if r["tracker"] == "crash-test")
     assert crash["success"] is False and crash["cause"] == "error"
     assert "ZeroDivisionError: a bug in a user's tracker" in crash["error"]
@@ -107,10 +109,12 @@ def test_a_run_that_crashes_is_an_error_record_not_a_lost_run(tmp_path):
 
 
 def _dies_on(doomed):
-    def factory(vehicle, scenario):
-        if scenario.name == doomed:
+    doomed_length = load_scenario(doomed).hdmap.length
+
+    def factory(vehicle, hdmap):
+        if hdmap.length == doomed_length:
             os._exit(3)  # a crash below Python: the worker process dies
-        trk = make_tracker("pp-gps", vehicle, scenario)
+        trk = make_tracker("pp-gps", vehicle, hdmap)
         trk.name = "dies-test"
         return trk
     return factory
@@ -122,7 +126,7 @@ def test_a_worker_that_dies_costs_only_its_own_drive(tmp_path):
         files = [_builtin(n, tmp_path) for n in ("straight", "junctions", "slight_curve")]
         out = run_campaign(files, ["dies-test", "dies-test"], [0], workers=2)
     finally:
-        _REGISTRY.pop("dies-test")
+        unregister("dies-test")
     assert out["summary"]["trackers"] == ["reference", "dies-test"]  # named twice, run once
     by = {(r["scenario"], r["tracker"]): r for r in out["runs"]}
     assert len(by) == len(out["runs"]) == 6

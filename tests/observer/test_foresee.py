@@ -34,7 +34,7 @@ def _curve(radius):
 
 def test_preview_foresees_look_ahead_trackers_leaving_a_tight_curve_at_speed(tmp_path):
     sc = _road(tmp_path, "tight", _curve(30.0), 38)  # R 30 m at 38 km/h: 3.7 m/s^2, a step into the arc
-    pv = Preview(sc.hdmap, V, sc.bank)
+    pv = Preview(sc.hdmap, V)
     entry = 80.0
     for name in ("pp-vision", "pp-gps"):
         assert pv.fail_distance(name, entry - 20.0, 0.1) < 20.0 + 30.0 * math.pi / 2  # leaves it within the arc
@@ -43,7 +43,7 @@ def test_preview_foresees_look_ahead_trackers_leaving_a_tight_curve_at_speed(tmp
 
 def test_preview_keeps_every_tracker_on_a_gentle_road(tmp_path):
     sc = _road(tmp_path, "gentle", _curve(300.0), 40)
-    pv = Preview(sc.hdmap, V, sc.bank)
+    pv = Preview(sc.hdmap, V)
     for name in ("pp-vision", "pp-gps", "stanley-gps"):
         assert pv.fail_distance(name, 0.0, 0.1) == math.inf
         assert np.nanmin(pv.room[name]) > 0.3
@@ -59,7 +59,7 @@ def test_preview_foresees_stanley_oscillating_on_a_fast_straight_not_a_slow_one(
 
 def test_fail_distance_counts_to_the_first_station_below_the_threshold(tmp_path):
     sc = _road(tmp_path, "fd", _curve(300.0), 40)
-    pv = Preview(sc.hdmap, V, sc.bank, trackers=("pp-gps",))
+    pv = Preview(sc.hdmap, V, trackers=("pp-gps",))
     pv.room["pp-gps"][:] = 1.0
     pv.room["pp-gps"][150] = 0.05
     pv._next_bad.clear()
@@ -169,7 +169,7 @@ class _StubPreview:
 
 
 def _hybrid(distances, s=50.0):
-    h = Hybrid("hybrid", V, load_scenario("straight"), IMPROVED)
+    h = Hybrid(V, load_scenario("straight").hdmap, IMPROVED, "hybrid")
     h.preview = _StubPreview(distances)
     h.trackers["pp-gps"].client.s = s
     h._v = 10.0
@@ -212,7 +212,7 @@ def test_a_bumpless_switch_keeps_a_gps_trackers_map_match_where_the_road_crosses
     yaw = float(r.yaw[i])
     # on the first pass, 0.3 m left of its centre line: nearer to the crossing branch than to its own
     x, y = float(r.x[i]) - 0.3 * math.sin(yaw), float(r.y[i]) + 0.3 * math.cos(yaw)
-    hyb = Hybrid("hybrid", V, sc, IMPROVED)
+    hyb = Hybrid(V, sc.hdmap, IMPROVED, "hybrid")
     pp = hyb.trackers["pp-gps"]
 
     def command(t, x, y):  # pp-gps in the hybrid: its pose from the dead-reckoning filter
@@ -237,7 +237,7 @@ def test_map_agreement_refuses_a_vision_path_that_points_elsewhere_than_the_map(
     i = sc.hdmap.index(100.0)
     yaw = float(r.yaw[i])
     pose = SimpleNamespace(x=float(r.x[i]), y=float(r.y[i]), yaw=yaw)  # on the lane centre, along the road
-    hyb = Hybrid("hybrid", V, sc, IMPROVED)  # map_agreement 0.5 m, 10 m ahead
+    hyb = Hybrid(V, sc.hdmap, IMPROVED, "hybrid")  # map_agreement 0.5 m, 10 m ahead
 
     def agrees(offset, reach=30.0):
         path = np.column_stack([np.linspace(3.0, reach, 31), np.full(31, offset)])

@@ -77,7 +77,7 @@ def test_hybrid_debounces_one_unreliable_frame_but_not_a_missing_path_nor_a_star
         return hybrid._lanes_ok(o, lane_reliable(o.lanes))
 
     sc = load_scenario("straight")
-    h = Hybrid("hybrid", CAR, sc, IMPROVED)
+    h = Hybrid(CAR, sc.hdmap, IMPROVED, "hybrid")
     assert not lanes_ok(h, obs(0.0, reliable=0))  # no reliable path seen yet: nothing to steer on, Table 3
     h._good_lanes = obs(0.0).lanes  # what the vision gate keeps (_run_all)
     assert lanes_ok(h, obs(0.0))
@@ -86,7 +86,7 @@ def test_hybrid_debounces_one_unreliable_frame_but_not_a_missing_path_nor_a_star
     assert lanes_ok(h, obs(0.15, reliable=0))
     assert not lanes_ok(h, obs(0.25, reliable=0))  # unreliable for 0.1 s: now it counts
     assert not lanes_ok(h, obs(0.30, path=False))  # no path: at once
-    paper = Hybrid("hybrid-paper", CAR, sc, PAPER)
+    paper = Hybrid(CAR, sc.hdmap, PAPER, "hybrid-paper")
     assert not lanes_ok(paper, obs(0.0, reliable=0))  # Table 3 exactly: no debounce
 
 
@@ -102,7 +102,7 @@ def test_hybrid_blends_in_the_tracker_the_map_announces_before_the_switch():
     start = float(np.argmax(sc.hdmap._complex)) * 0.1  # where the complex flag comes on
     assert sc.hdmap.distance_to_complex_change(start - 2.0, 4.0) == pytest.approx(2.0, abs=1e-9)
     assert sc.hdmap.distance_to_complex_change(start - 5.0, 4.0) is None
-    h = Hybrid("hybrid", CAR, sc, IMPROVED)  # anticipates 0.5 s: 4 m at 8 m/s
+    h = Hybrid(CAR, sc.hdmap, IMPROVED, "hybrid")  # anticipates 0.5 s: 4 m at 8 m/s
     h._last = {name: SteeringCommand(steer, source=name)
                for name, steer in (("pp-vision", 0.1), ("pp-gps", 0.0), ("stanley-gps", 0.3))}
     h.trackers["pp-gps"].client.s = start - 2.0
@@ -135,7 +135,7 @@ def test_hybrid_steers_pp_vision_on_the_last_reliable_path_while_gps_can_take_ov
     bad = SimpleNamespace(path=np.ones((31, 2)), lane_reliability=0)
     sc = load_scenario("straight")
     for params, expected in ((IMPROVED, [good, good, bad]), (PAPER, [good, bad, bad])):
-        h = Hybrid("h", CAR, sc, params)
+        h = Hybrid(CAR, sc.hdmap, params, "h")
         h.trackers = {"pp-vision": Probe()}
         h._next_run = {"pp-vision": -1e9}
         seen.clear()

@@ -3,13 +3,12 @@ import math
 import numpy as np
 import pytest
 
-from hybridtrack.geo import wgs84_to_utm
+from hybridtrack.geo import fix_to_utm, wgs84_to_utm
 from hybridtrack.maps.scenario import GnssZone
 from hybridtrack.sensors.gnss import (
     GnssConfig,
     SimulatedGnss,
     antenna_to_rear_axle,
-    fix_to_utm,
     rear_axle_to_antenna,
     sim_time_of,
 )

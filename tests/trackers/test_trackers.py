@@ -5,13 +5,21 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hybridtrack.errors import ObservationError, PathError
+from hybridtrack.errors import HybridtrackError, ObservationError, PathError
 from hybridtrack.maps.scenario import load_scenario
 from hybridtrack.sensors.imu import ImuSample
 from hybridtrack.sensors.nmea import GnssFix
-from hybridtrack.trackers import Observation, make_tracker, tracker_names
-from hybridtrack.trackers.pure_pursuit import PP_VISION, PurePursuit
-from hybridtrack.trackers.stanley import STANLEY, StanleyGps, stanley_angle
+from hybridtrack.trackers import (
+    PP_VISION,
+    STANLEY,
+    Observation,
+    PurePursuit,
+    Stanley,
+    StanleyGps,
+    make_tracker,
+    tracker_names,
+)
+from hybridtrack.trackers.stanley import stanley_angle
 from hybridtrack.vehicle import IONIQ_ELECTRIC_2020 as CAR
 
 SC = load_scenario("slight_curve")
@@ -20,17 +28,17 @@ SC = load_scenario("slight_curve")
 def test_the_three_trackers_are_registered():
     assert tracker_names()[:4] == ["reference", "pp-vision", "pp-gps", "stanley-gps"]
     for name in ("pp-vision", "pp-gps", "stanley-gps"):
-        t = make_tracker(name, CAR, SC)
+        t = make_tracker(name, CAR, SC.hdmap)
         assert t.name == name and t.rate_hz > 0 and t.needs
 
 
 def test_pure_pursuit_on_a_straight_path_ahead_steers_straight_and_towards_an_offset():
     pp = PurePursuit(CAR, PP_VISION)
     straight = np.column_stack([np.linspace(0, 30, 31), np.zeros(31)])
-    assert pp.steer_for(straight, 10.0) == pytest.approx(0.0)
+    assert pp.steer(straight, (0.0, 0.0, 0.0), 10.0).steer == pytest.approx(0.0)
     pp.reset()
     left = straight + [0.0, 0.5]
-    steers = [pp.steer_for(left, 10.0) for _ in range(40)]
+    steers = [pp.steer(left, (0.0, 0.0, 0.0), 10.0).steer for _ in range(40)]
     # towards the offset without turning back (the filter's integral overshoots by < 1e-10 rad)
     assert steers[-1] > 0 and all(b >= a - 1e-9 for a, b in zip(steers, steers[1:], strict=False))
     assert max(np.diff(steers)) <= PP_VISION.threshold + 1e-12  # Algorithm 2
@@ -40,17 +48,15 @@ def test_stanley_law_and_signs():
     p = STANLEY
     assert stanley_angle(0.1, 0.0, 10.0, p) == pytest.approx(p.k1 * 0.1)
     assert stanley_angle(0.0, 0.5, 10.0, p) == pytest.approx(p.k2 * math.atan(p.k * 0.5 / (p.ks + 10.0)))
-    tr = StanleyGps(CAR, SC)
+    tr = Stanley(CAR, STANLEY)
     path = np.column_stack([np.arange(30.0), np.zeros(30)])  # along +x
     # rear axle 1 m right of the path, heading along it: steer left (positive)
-    assert tr.steer_for(path, 2.0, -1.0, 0.0, 5.0) > 0
-    tr.reset()
-    assert tr.steer_for(path, 2.0, 1.0, 0.0, 5.0) < 0
-    tr.reset()
+    assert tr.steer(path, (2.0, -1.0, 0.0), 5.0).steer > 0
+    assert tr.steer(path, (2.0, 1.0, 0.0), 5.0).steer < 0
     # nose turned 0.2 rad left: the front axle is L sin(0.2) left of the path (e < 0)
     e = -CAR.wheelbase * math.sin(0.2)
     expected = -p.k1 * 0.2 + p.k2 * math.atan(p.k * e / (p.ks + 5.0))
-    assert tr.steer_for(path, 2.0, 0.0, 0.2, 5.0) == pytest.approx(expected, abs=2e-3)
+    assert tr.steer(path, (2.0, 0.0, 0.2), 5.0).steer == pytest.approx(expected, abs=2e-3)
 
 
 def _obs(t=1.0, speed=10.0, yaw=0.0, fix_age=0.05, imu_age=0.0, lat=35.701, lon=128.453, quality=4):
@@ -68,11 +74,12 @@ def _obs(t=1.0, speed=10.0, yaw=0.0, fix_age=0.05, imu_age=0.0, lat=35.701, lon=
 def test_gps_trackers_refuse_bad_observations(kw, match):
     for name in ("pp-gps", "stanley-gps"):
         with pytest.raises(ObservationError, match=match):
-            make_tracker(name, CAR, SC).command(_obs(**kw))
+            make_tracker(name, CAR, SC.hdmap).command(_obs(**kw))
 
 
 def test_gnss_pose_is_the_lever_arm_removed_and_the_fix_carried_forward():
-    from hybridtrack.sensors.gnss import antenna_to_rear_axle, fix_to_utm
+    from hybridtrack.geo import fix_to_utm
+    from hybridtrack.sensors.gnss import antenna_to_rear_axle
     from hybridtrack.trackers.localization import LocalizationParams, gnss_pose
 
     for age, yaw in ((0.0, 0.3), (0.08, -2.0)):
@@ -87,7 +94,7 @@ def test_gnss_pose_is_the_lever_arm_removed_and_the_fix_carried_forward():
 def test_vision_tracker_needs_a_fresh_path():
     from hybridtrack.lanes.pipeline import LaneResult
 
-    t = make_tracker("pp-vision", CAR, SC)
+    t = make_tracker("pp-vision", CAR, SC.hdmap)
     with pytest.raises(ObservationError, match="no lane measurement"):
         t.command(Observation(t=1.0, speed=10.0))
     stale = LaneResult(path=np.column_stack([np.linspace(0, 30, 31), np.zeros(31)]), lane_reliability=1,
@@ -109,11 +116,63 @@ finite = st.floats(-50, 50, allow_nan=False)
 def test_property_never_nan_never_beyond_the_limit(pts, v, x, y, yaw):
     path = np.array(pts)
     limit = CAR.max_steer
-    pp = PurePursuit(CAR, PP_VISION)
-    stan = StanleyGps(CAR, SC)
-    for fn in (lambda: pp.steer_for(path, v), lambda: stan.steer_for(path, x, y, yaw, v)):
+    for trk in (PurePursuit(CAR, PP_VISION), Stanley(CAR, STANLEY)):
         try:
-            delta = fn()
+            delta = trk.steer(path, (x, y, yaw), v).steer
         except (PathError, ObservationError):
             continue  # a clear, typed refusal is allowed; anything else is not
         assert math.isfinite(delta) and abs(delta) <= limit + 1e-12
+
+
+# --- the library call (SPEC section 11) ---
+
+STRAIGHT = np.column_stack([np.arange(-20.0, 40.0), np.zeros(60)])  # along +x, starting 20 m behind the car
+
+
+@pytest.mark.parametrize("trk", [PurePursuit(), Stanley()], ids=["pure-pursuit", "stanley"])
+def test_a_path_that_starts_behind_the_car_is_windowed_not_refused(trk):
+    cmd = trk.steer(STRAIGHT, (0.0, -0.5, 0.0), 8.0)  # 0.5 m right of the path
+    assert cmd.ok and cmd.steer > 0.0  # back towards it
+    trk.reset()
+    world = STRAIGHT @ np.array([[0.0, 1.0], [-1.0, 0.0]]) + [100.0, 50.0]  # the same, turned to +y and moved
+    again = trk.steer(world, (100.5, 50.0, math.pi / 2), 8.0)
+    assert again.steer == pytest.approx(cmd.steer, abs=1e-9)  # the frame does not matter
+
+
+@pytest.mark.parametrize(("path", "pose", "speed", "dt", "error", "match"), [
+    (np.zeros((5, 3)), (0, 0, 0), 5.0, None, PathError, "shape"),
+    (STRAIGHT[:1], (0, 0, 0), 5.0, None, PathError, "at least two"),
+    (np.where(np.arange(60)[:, None] == 3, np.nan, STRAIGHT), (0, 0, 0), 5.0, None, PathError, "NaN"),
+    (np.repeat(STRAIGHT[:1], 4, axis=0), (0, 0, 0), 5.0, None, PathError, "repeated"),
+    (STRAIGHT, (0.0, float("nan"), 0.0), 5.0, None, ObservationError, "pose is not finite"),
+    (STRAIGHT, (0.0, 0.0), 5.0, None, ObservationError, "pose must be"),
+    (STRAIGHT, (0, 0, 0), float("inf"), None, ObservationError, "speed is not finite"),
+    (STRAIGHT, (0, 0, 0), 5.0, 0.0, ObservationError, "dt must be"),
+])
+def test_bad_calls_get_a_typed_error_naming_the_problem(path, pose, speed, dt, error, match):
+    for trk in (PurePursuit(), Stanley()):
+        with pytest.raises(error, match=match):
+            trk.steer(path, pose, speed, dt)
+
+
+def test_dt_keeps_the_filter_dynamics_at_another_call_rate():
+    """Pure pursuit's filter and rate limit integrate dt: called at 40 Hz with dt = 1/40 it settles
+    as at its 20 Hz; called at 40 Hz without dt, the filter would run twice as fast."""
+    path = STRAIGHT + [0.0, 1.0]
+
+    def after(seconds, rate, dt):
+        pp = PurePursuit(CAR, PP_VISION)
+        return [pp.steer(path, (0.0, 0.0, 0.0), 8.0, dt).steer for _ in range(int(seconds * rate))][-1]
+
+    nominal = after(0.15, 20, None)  # about one time constant of the filter (kp = 8 /s)
+    assert after(0.15, 20, 1 / 20) == nominal  # the default dt is 1 / rate
+    assert after(0.15, 40, 1 / 40) == pytest.approx(nominal, rel=0.1)  # (the discretisation differs)
+    assert abs(after(0.15, 40, None) - nominal) > 0.15 * abs(nominal)
+
+
+def test_a_gps_tracker_without_a_map_is_a_typed_error():
+    for cls in (StanleyGps, __import__("hybridtrack.trackers", fromlist=["PurePursuitGps"]).PurePursuitGps):
+        with pytest.raises(HybridtrackError, match="needs an HDMap"):
+            cls(CAR, None)
+        with pytest.raises(HybridtrackError, match="got Scenario"):
+            cls(CAR, SC)

@@ -16,12 +16,11 @@ from pathlib import Path
 
 import numpy as np
 
-from hybridtrack.errors import UnknownNameError
 from hybridtrack.maps.scenario import load_scenario
 from hybridtrack.metrics import summarize
 from hybridtrack.sim.result import SimResult
 from hybridtrack.sim.simulator import simulate
-from hybridtrack.trackers.base import tracker_names
+from hybridtrack.trackers.registry import resolve
 
 REFERENCE = "reference"
 
@@ -36,10 +35,8 @@ class ReferenceSteer:
 
 
 def _check_names(scenarios: list[str], trackers: list[str]) -> None:
-    valid = tracker_names()
     for t in trackers:
-        if t not in valid:
-            raise UnknownNameError("tracker", t, valid)
+        resolve(t)  # an unknown name, or a plugin that does not load: a typed error
     for s in scenarios:
         load_scenario(s)  # raises a clear error for an unknown name or a broken file
 
