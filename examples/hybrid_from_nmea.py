@@ -11,7 +11,8 @@ from hybridtrack.lanes import LaneProcessor
 from hybridtrack.maps import build_scenario
 from hybridtrack.observer import Hybrid
 from hybridtrack.sensors import ImuSample, NmeaReader
-from hybridtrack.sensors.camera import CameraModel, OracleSegmenter
+from hybridtrack.sensors.camera import CameraModel
+from hybridtrack.sensors.oracle import OracleSegmenter
 from hybridtrack.trackers import Observation
 from hybridtrack.vehicle import IONIQ_ELECTRIC_2020 as car
 

@@ -32,8 +32,7 @@ import numpy as np
 from hybridtrack.maps.scenario import load_scenario
 from hybridtrack.metrics import summarize
 from hybridtrack.sim import simulate
-from hybridtrack.trackers import pure_pursuit as pp
-from hybridtrack.trackers import stanley as st
+from hybridtrack.trackers import PP_GPS, PP_VISION, STANLEY, make_tracker
 from hybridtrack.vehicle import IONIQ_ELECTRIC_2020 as CAR
 
 SCENES = ("straight", "slight_curve", "steep_curve", "junctions", "roundabout", "intersection", "tunnel")
@@ -55,12 +54,12 @@ GRID = {
 }
 
 
+DEFAULTS = {"pp-vision": PP_VISION, "pp-gps": PP_GPS, "stanley-gps": STANLEY}
+
+
 def make(name: str, change: dict, scenario):
-    if name == "pp-vision":
-        return pp.PurePursuitVision(CAR, replace(pp.PP_VISION, **{**AUTHORS[name], **change}))
-    if name == "pp-gps":
-        return pp.PurePursuitGps(CAR, scenario, replace(pp.PP_GPS, **{**AUTHORS[name], **change}))
-    return st.StanleyGps(CAR, scenario, replace(st.STANLEY, **{**AUTHORS[name], **change}))
+    """The tracker by its registered name, with the authors' values and ``change`` on its parameters."""
+    return make_tracker(name, CAR, scenario.hdmap, params=replace(DEFAULTS[name], **{**AUTHORS[name], **change}))
 
 
 _REFERENCE: dict = {}
@@ -120,7 +119,7 @@ def main() -> None:
         if r["admissible"] and r["mean_rmse_steer_deg"] < incumbent:
             best[r["tracker"]] = r
     print("\nchosen (smallest mean RMSE(steer) among admissible):")
-    defaults = {"pp-vision": asdict(pp.PP_VISION), "pp-gps": asdict(pp.PP_GPS), "stanley-gps": asdict(st.STANLEY)}
+    defaults = {name: asdict(p) for name, p in DEFAULTS.items()}
     for name in GRID:
         chosen = best.get(name)
         if chosen is None:

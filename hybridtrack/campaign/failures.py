@@ -26,7 +26,7 @@ from hybridtrack.maps.hdmap import MARKING_NAMES, ROAD_TAGS
 from hybridtrack.maps.scenario import Scenario
 from hybridtrack.observer.reliability import HDOP_LIMIT
 from hybridtrack.sensors.nmea import QUALITY_RTK_FIXED
-from hybridtrack.sim.result import SAFE_STATES, SimResult
+from hybridtrack.sim.result import SafeState, SimResult
 from hybridtrack.units import KMH_PER_MPS
 
 WINDOW = 2.0  # [s] the signals are summarised over this long before the failure
@@ -85,7 +85,7 @@ def failure_fields(r: SimResult) -> dict:
     gps_ok = (r.gnss_quality == QUALITY_RTK_FIXED) & (r.gnss_hdop < HDOP_LIMIT)
     complex_map = np.array([sc.hdmap.is_complex(s) for s in r.s[recent]])
     active = int(r.active[-1]) if len(r.active) else -1
-    safe = int(r.safe_state[-1]) if len(r.safe_state) else 0
+    safe = SafeState(int(r.safe_state[-1])) if len(r.safe_state) else SafeState.TRACKING
     lane_frac = reach = None
     if r.lanes is not None and len(r.lanes.t):
         m = r.lanes.t >= t_end - WINDOW
@@ -98,8 +98,8 @@ def failure_fields(r: SimResult) -> dict:
         "road": road_at(sc, float(r.failed_at_m if r.failed_at_m is not None else (r.s[-1] if len(r.s) else 0.0))),
         "speed_kmh": v * KMH_PER_MPS,
         "lateral_m": float(r.lateral[-1]) if len(r.lateral) else None,
-        "in_control": r.active_names[active] if active >= 0 else SAFE_STATES[safe],
-        "safe_state": SAFE_STATES[safe],
+        "in_control": r.active_names[active] if active >= 0 else safe.label,
+        "safe_state": safe.label,
         "gnss_quality": int(r.gnss_quality[-1]) if len(r.gnss_quality) else None,
         "signals_2s": {
             "gps_reliable": float(np.mean(gps_ok[recent])) if recent.any() else None,

@@ -324,21 +324,20 @@ def lanes_frame(
     out: Annotated[Path, typer.Option(help="where to write the label PNG")] = Path("frame.png"),
 ) -> None:
     """Render the oracle segmentation (CULane label PNG) the camera sees at a station of a scenario."""
-    import math
 
     from hybridtrack.lanes.io import write_label_png
     from hybridtrack.maps.scenario import load_scenario
-    from hybridtrack.sensors.camera import CameraModel, OracleSegmenter
+    from hybridtrack.sensors.camera import CameraModel
+    from hybridtrack.sensors.oracle import OracleSegmenter
     from hybridtrack.vehicle.params import IONIQ_ELECTRIC_2020
 
     sc = load_scenario(scenario)
     hd = sc.hdmap
     if not 0.0 <= station <= hd.length:
         raise HybridtrackError(f"--station must be within 0..{hd.length:.1f} m for {sc.name}")
-    r, i = hd.route, hd.index(station)
     seg = OracleSegmenter(CameraModel.from_vehicle(IONIQ_ELECTRIC_2020), hd)
-    x, y = r.x[i] - lateral * math.sin(r.yaw[i]), r.y[i] + lateral * math.cos(r.yaw[i])
-    frame = seg.render(0.0, x, y, float(r.yaw[i]), station, lateral)
+    x, y, yaw = hd.pose_at(station, lateral)
+    frame = seg.render(0.0, x, y, yaw, station, lateral)
     write_label_png(out, frame.labels)
     console.print(f"{out}: {frame.lines_visible} lane lines in view")
 

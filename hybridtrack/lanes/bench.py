@@ -14,7 +14,8 @@ import numpy as np
 
 from hybridtrack.lanes.pipeline import LaneProcessor
 from hybridtrack.maps.scenario import load_scenario
-from hybridtrack.sensors.camera import CameraFaults, CameraModel, OracleSegmenter
+from hybridtrack.sensors.camera import CameraFaults, CameraModel
+from hybridtrack.sensors.oracle import OracleSegmenter
 from hybridtrack.vehicle.params import IONIQ_ELECTRIC_2020
 
 SCENES = ("straight", "slight_curve", "steep_curve", "junctions", "roundabout", "intersection", "tunnel", "circuit")
@@ -30,12 +31,10 @@ def oracle_frames(n: int, seed: int = 0, faults: CameraFaults | None = None, sce
     for name in scenes:
         hd = load_scenario(name).hdmap
         seg = OracleSegmenter(cam, hd, faults if faults is not None else CameraFaults(), rng)
-        r = hd.route
         for s in np.linspace(5.0, hd.length - 35.0, per_scene):
-            i = hd.index(s)
             lat = rng.uniform(-0.4, 0.4)
-            yaw = r.yaw[i] + rng.uniform(-0.03, 0.03)
-            x, y = r.x[i] - lat * math.sin(r.yaw[i]), r.y[i] + lat * math.cos(r.yaw[i])
+            x, y, path_yaw = hd.pose_at(s, lat)
+            yaw = path_yaw + rng.uniform(-0.03, 0.03)
             frame = seg.render(0.0, x, y, yaw, s, lat)
             if frame.labels is not None:
                 out.append(frame.labels)

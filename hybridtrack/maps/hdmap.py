@@ -10,6 +10,7 @@ route, sampled every ``SAMPLE_SPACING`` metres, so every query is an index looku
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
@@ -140,6 +141,13 @@ class HDMap:
 
     def index(self, s: float) -> int:
         return min(max(round(s / SAMPLE_SPACING), 0), len(self.route.s) - 1)
+
+    def pose_at(self, s: float, lateral: float = 0.0) -> tuple[float, float, float]:
+        """(x, y, yaw) of the point ``lateral`` metres left of the route at station ``s`` (the
+        route sample nearest to it), with the route's yaw there."""
+        r, i = self.route, self.index(s)
+        return (float(r.x[i] - lateral * math.sin(r.yaw[i])), float(r.y[i] + lateral * math.cos(r.yaw[i])),
+                float(r.yaw[i]))
 
     # --- projection onto the route ---
     def project(self, x: float, y: float, s_hint: float | None = None, window: float = 8.0) -> Projection:

@@ -176,14 +176,11 @@ def render_frames(camera: CameraModel, n: int, seed: int, scenes: str = "random"
             renderer = RoadRenderer(camera, scenario.hdmap, texture_seed=int(rng.integers(1 << 30)))
         m = scenario.hdmap
         s = float(rng.uniform(0.0, max(m.length - RUN_OUT, 1.0)))
-        i = m.index(s)
-        lateral = float(rng.uniform(-0.2, 0.2) * float(m.lane_width[i]))
+        lateral = float(rng.uniform(-0.2, 0.2) * float(m.lane_width[m.index(s)]))
         heading = float(rng.normal(0.0, math.radians(2.0)))
-        r = m.route
-        x = float(r.x[i] - lateral * math.sin(r.yaw[i]))
-        y = float(r.y[i] + lateral * math.cos(r.yaw[i]))
+        x, y, path_yaw = m.pose_at(s, lateral)
         look = Look.random(rng, renderer.in_tunnel(s))
-        frame = renderer.render(x, y, float(r.yaw[i]) + heading, s, lateral, look, rng)
+        frame = renderer.render(x, y, path_yaw + heading, s, lateral, look, rng)
         if progress is not None:
             progress()
         yield FrameSpec(scenario.name, s, lateral, heading), frame

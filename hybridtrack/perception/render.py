@@ -23,7 +23,8 @@ import cv2
 import numpy as np
 
 from hybridtrack.maps.hdmap import HDMap
-from hybridtrack.sensors.camera import IMAGE_HEIGHT, IMAGE_WIDTH, CameraModel, LaneFrame, OracleSegmenter
+from hybridtrack.sensors.camera import IMAGE_HEIGHT, IMAGE_WIDTH, CameraModel, LaneFrame
+from hybridtrack.sensors.oracle import OracleSegmenter
 
 LABEL_WIDTH_1640 = 16  # [px] lane width in CULane's label images
 ROW_STEP_590 = 10  # [px] CULane samples each lane every 10 rows of 590
@@ -84,7 +85,7 @@ class RoadRenderer:
         self.max_range = max_range  # [m]
         self.bridge = bridge  # [m] paint gaps up to this long belong to one lane (dashes)
         self._lines = OracleSegmenter(camera, hdmap, paint_width=0.15, min_px=0.0, max_range=max_range)
-        self._painted = self._lines._painted
+        self._painted = self._lines.painted
         self._tunnel = hdmap.tags.get("tunnel")
         self._center = np.array([b.kind == "center" for b in hdmap.boundaries])
         h, w = camera.height, camera.width

@@ -3,13 +3,29 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from enum import IntEnum
 
 import numpy as np
 
 from hybridtrack.maps.scenario import Scenario
 from hybridtrack.vehicle.params import VehicleParams
 
-SAFE_STATES = ("tracking", "hold", "minimal_risk_stop", "stopped")
+
+class SafeState(IntEnum):
+    """The simulator's safe state (SPEC section 7): a tracker steers; no command, the last steering
+    is held; still none after the hold time, a minimal-risk stop in lane; standing still."""
+
+    TRACKING = 0
+    HOLD = 1
+    MINIMAL_RISK_STOP = 2
+    STOPPED = 3
+
+    @property
+    def label(self) -> str:  # as in the JSON and the failure reasons
+        return self.name.lower()
+
+
+SAFE_STATES = tuple(s.label for s in SafeState)  # ("tracking", "hold", "minimal_risk_stop", "stopped")
 
 
 @dataclass
@@ -82,7 +98,7 @@ class SimResult:
     path_yaw: np.ndarray  # [rad] ideal-path yaw at the matched point
     active: np.ndarray  # (int) index into active_names: who steered at that tick
     active_names: list[str]
-    safe_state: np.ndarray  # (int) index into SAFE_STATES
+    safe_state: np.ndarray  # (int) a SafeState per tick
     gnss_quality: np.ndarray  # (int) GGA quality of the latest fix received, -1 before any
     gnss_hdop: np.ndarray  # [-] HDOP of the latest fix, NaN before any
     nmea_rejected: int = 0  # malformed / checksum-failing lines skipped

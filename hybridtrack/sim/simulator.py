@@ -21,12 +21,13 @@ from hybridtrack.errors import HybridtrackError
 from hybridtrack.geo import fix_to_utm
 from hybridtrack.maps.scenario import Scenario, load_scenario
 from hybridtrack.perception.render import RgbCamera
-from hybridtrack.sensors.camera import CameraFaults, CameraModel, OracleSegmenter
+from hybridtrack.sensors.camera import CameraFaults, CameraModel
 from hybridtrack.sensors.gnss import GnssConfig, SimulatedGnss, rear_axle_to_antenna, sim_time_of
 from hybridtrack.sensors.imu import ImuConfig, SimulatedImu
 from hybridtrack.sensors.nmea import NmeaReader
+from hybridtrack.sensors.oracle import OracleSegmenter
 from hybridtrack.sim.perception import check_perception, make_frame_pipeline
-from hybridtrack.sim.result import SAFE_STATES, LaneTrace, ShadowTrace, SimResult
+from hybridtrack.sim.result import LaneTrace, SafeState, ShadowTrace, SimResult
 from hybridtrack.trackers.base import Observation, SteeringCommand, Tracker
 from hybridtrack.trackers.registry import make_tracker
 from hybridtrack.units import G
@@ -101,11 +102,8 @@ def simulate(scenario: Scenario | str, tracker: str | Tracker, seed: int = 0, *,
 
     # initial pose from the start spec
     st0 = sc.start
-    i0 = hdmap.index(st0.s)
-    r = hdmap.route
-    yaw0 = float(r.yaw[i0]) + st0.yaw
-    x0 = float(r.x[i0] - st0.lateral * math.sin(r.yaw[i0]))
-    y0 = float(r.y[i0] + st0.lateral * math.cos(r.yaw[i0]))
+    x0, y0, path_yaw0 = hdmap.pose_at(st0.s, st0.lateral)
+    yaw0 = path_yaw0 + st0.yaw
     v0 = st0.speed if st0.speed is not None else speed_ctl.target(st0.s)
     state_vec = model.initial(x0, y0, yaw0, v0)
     for t_ in everyone:
@@ -132,7 +130,7 @@ def simulate(scenario: Scenario | str, tracker: str | Tracker, seed: int = 0, *,
     latest_fix = latest_imu = latest_lanes = None
     steer_cmd = 0.0
     last_ok_t = 0.0
-    safe = 0  # index into SAFE_STATES
+    safe = SafeState.TRACKING
     s_hint = st0.s
     success, failed_at, reason = True, None, None
     accel = 0.0
@@ -149,11 +147,11 @@ def simulate(scenario: Scenario | str, tracker: str | Tracker, seed: int = 0, *,
         if over_left > 0.0 or over_right > 0.0:
             side = "centre line / left limit" if over_left > over_right else "curb / right limit"
             success, failed_at = False, proj.s
-            reason = f"footprint crossed the {side} at s = {proj.s:.1f} m ({SAFE_STATES[safe]})"
+            reason = f"footprint crossed the {side} at s = {proj.s:.1f} m ({safe.label})"
             break
         if proj.s >= finish:
             break
-        if safe == 3 and state.v < 0.05:
+        if safe is SafeState.STOPPED and state.v < 0.05:
             success, failed_at = False, proj.s
             reason = f"stopped by the minimal-risk manoeuvre at s = {proj.s:.1f} m"
             break
@@ -226,25 +224,25 @@ def simulate(scenario: Scenario | str, tracker: str | Tracker, seed: int = 0, *,
                 control_t.append(t)
                 control_us.append(elapsed)
                 if cmd.ok:
-                    steer_cmd, last_ok_t, safe = cmd.steer, t, 0
+                    steer_cmd, last_ok_t, safe = cmd.steer, t, SafeState.TRACKING
                     src = cmd.source or driver.name
                     if src not in active_names:
                         active_names.append(src)
                     active = active_names.index(src)
-                elif safe == 0:
-                    safe = 1
-                if safe in (1, 2) and t - last_ok_t > cfg.hold_time:
-                    safe = 2
+                elif safe is SafeState.TRACKING:
+                    safe = SafeState.HOLD
+                if safe is SafeState.HOLD and t - last_ok_t > cfg.hold_time:
+                    safe = SafeState.MINIMAL_RISK_STOP
             else:
                 tr = shadow_rec[label[id(trk)]]
                 tr[0].append(t)
                 tr[1].append(proj.s)
                 tr[2].append(cmd.steer if cmd.ok else np.nan)
                 tr[3].append(steer_cmd)
-        if safe >= 2:  # minimal-risk stop, steering held
+        if safe >= SafeState.MINIMAL_RISK_STOP:  # steering held
             accel = speed_ctl.stop_accel(state.v)
             if state.v <= 0.05:
-                safe = 3
+                safe = SafeState.STOPPED
         else:
             accel = speed_ctl.accel(proj.s, wheel)
 
@@ -252,7 +250,8 @@ def simulate(scenario: Scenario | str, tracker: str | Tracker, seed: int = 0, *,
         for k, val in (("t", t), ("x", state.x), ("y", state.y), ("yaw", state.yaw), ("v", state.v),
                        ("steer", state.steer), ("steer_cmd", steer_cmd), ("yaw_rate", state.yaw_rate),
                        ("slip", state.slip), ("accel", accel), ("s", proj.s), ("lateral", proj.lateral),
-                       ("path_yaw", proj.yaw), ("active", active if safe == 0 else -1), ("safe", safe),
+                       ("path_yaw", proj.yaw), ("active", active if safe is SafeState.TRACKING else -1),
+                       ("safe", int(safe)),
                        ("gq", latest_fix.quality if latest_fix else -1),
                        ("hdop", latest_fix.hdop if latest_fix else np.nan)):
             rec[k].append(val)

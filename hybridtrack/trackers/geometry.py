@@ -13,13 +13,16 @@ from hybridtrack.errors import PathError
 from hybridtrack.jit import jit
 from hybridtrack.units import KMH_PER_MPS
 
-LD_MIN, LD_MAX = 2.0, 29.0  # [m] clamp of the look-ahead distance (SPEC section 6)
+LD_MIN, LD_MAX = 2.0, 29.0  # [m] clamp of the look-ahead distance (SPEC section 6); the sigmoid
+# stays within [16.1, 24) m at every speed, so the clamp never binds: it is kept as SPEC states it
 
 
 def lookahead_distance(v: float) -> float:
     """Velocity-dependent look-ahead [m] (paper eq. 2 in metres, with the sigmoid of the authors' code).
 
         ld(v) = 19 + 10 * (sigmoid((v_kmh - 20) / 15) - 0.5), clamped to [2, 29] m
+
+    (16.1 m at a standstill, below 24 m at any speed: the clamp never binds)
 
     >>> round(lookahead_distance(20 / 3.6), 6)
     19.0

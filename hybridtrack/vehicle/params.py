@@ -9,6 +9,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from hybridtrack.units import G
+
 
 @dataclass(frozen=True)
 class VehicleParams:
@@ -83,14 +85,13 @@ class VehicleParams:
     @property
     def understeer_gradient(self) -> float:
         """K [rad/(m/s^2)]: steady-state delta = L / R + K * a_y (single-track, linear tyres)."""
-        g = 9.81
-        return (1.0 / self.cornering_front - 1.0 / self.cornering_rear) / (self.friction * g)
+        return (1.0 / self.cornering_front - 1.0 / self.cornering_rear) / (self.friction * G)
 
     @property
     def rear_slip_gain(self) -> float:
         """[rad / (m/s^2)] the rear axle's slip angle per lateral acceleration (linear tyres): its course
         is the yaw less this times a_y, so dead reckoning along the yaw alone would drift in curves."""
-        return 1.0 / (self.friction * 9.81 * self.cornering_rear)
+        return 1.0 / (self.friction * G * self.cornering_rear)
 
     def footprint(self) -> tuple[tuple[float, float], ...]:
         """The body's four corners in the vehicle frame: front-left, front-right, rear-right, rear-left."""

@@ -7,7 +7,8 @@ from hybridtrack.lanes import LaneProcessor
 from hybridtrack.lanes.io import read_label_png, write_label_png
 from hybridtrack.lanes.pipeline import LaneImageError, paper_lane_reliability_px, validate_labels
 from hybridtrack.maps.scenario import load_scenario
-from hybridtrack.sensors.camera import CameraFaults, CameraModel, OracleSegmenter
+from hybridtrack.sensors.camera import CameraFaults, CameraModel
+from hybridtrack.sensors.oracle import OracleSegmenter
 from hybridtrack.vehicle import IONIQ_ELECTRIC_2020
 
 CAM = CameraModel.from_vehicle(IONIQ_ELECTRIC_2020)

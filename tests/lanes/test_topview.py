@@ -3,7 +3,8 @@ import pytest
 
 from hybridtrack.lanes import LaneProcessor, TopView
 from hybridtrack.maps.scenario import load_scenario
-from hybridtrack.sensors.camera import CameraModel, OracleSegmenter
+from hybridtrack.sensors.camera import CameraModel
+from hybridtrack.sensors.oracle import OracleSegmenter
 from hybridtrack.vehicle import IONIQ_ELECTRIC_2020
 
 CAM = CameraModel.from_vehicle(IONIQ_ELECTRIC_2020)

@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 
 from hybridtrack.maps.scenario import load_scenario
-from hybridtrack.sensors.camera import CameraFaults, CameraModel, OracleSegmenter
+from hybridtrack.sensors.camera import CameraFaults, CameraModel
 from hybridtrack.sensors.imu import ImuConfig, SimulatedImu
+from hybridtrack.sensors.oracle import OracleSegmenter
 from hybridtrack.vehicle import IONIQ_ELECTRIC_2020
 
 CAM = CameraModel.from_vehicle(IONIQ_ELECTRIC_2020)
@@ -83,7 +84,7 @@ def test_oracle_leaves_out_absent_markings_and_applies_seeded_faults():
 
 
 def test_the_compiled_line_outlines_equal_their_python_and_the_polygons_keep_their_order():
-    from hybridtrack.sensors.camera import _polygon_vertices, _strip_outline
+    from hybridtrack.sensors.oracle import _polygon_vertices, _strip_outline
 
     rng = np.random.default_rng(7)
     for _ in range(50):

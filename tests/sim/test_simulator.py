@@ -6,7 +6,7 @@ import pytest
 from hybridtrack.errors import ObservationError
 from hybridtrack.maps.scenario import builtin_names, load_scenario
 from hybridtrack.sim import simulate
-from hybridtrack.sim.result import SAFE_STATES
+from hybridtrack.sim.result import SafeState
 from hybridtrack.trackers import SteeringCommand
 
 
@@ -65,10 +65,11 @@ def test_sensor_rates_and_gnss_outage_in_the_tunnel():
 def test_no_command_holds_then_stops_never_nan():
     tracker = Scripted("flaky", lambda t: 0.0 if t < 2.0 else None)
     r = simulate("straight", tracker, seed=0)
-    states = [SAFE_STATES[i] for i in np.unique(r.safe_state)]
-    assert states == ["tracking", "hold", "minimal_risk_stop", "stopped"] or states[:3] == [
-        "tracking", "hold", "minimal_risk_stop"]
-    hold = r.t[r.safe_state == 1]
+    # each state in turn, once: tracking, hold, the minimal-risk stop, standing still
+    changes = r.safe_state[np.r_[0, np.flatnonzero(np.diff(r.safe_state)) + 1]]
+    assert [SafeState(int(c)) for c in changes] == list(SafeState)
+    assert r.v[-1] < 0.06  # at a standstill, in its lane
+    hold = r.t[r.safe_state == SafeState.HOLD]
     assert hold[0] == pytest.approx(2.0, abs=0.06) and hold[-1] - hold[0] == pytest.approx(1.0, abs=0.07)
     assert not r.success and "minimal-risk" in r.failure_reason
     assert np.all(np.isfinite(r.steer_cmd))
