@@ -1,9 +1,13 @@
 """World frame: UTM (x = east, y = north, metres) <-> WGS84 (lat, lon in degrees), via pyproj
-(imported on the first conversion: the trackers import this module and must stay light)."""
+(imported on the first conversion: the trackers import this module and must stay light); and
+world -> vehicle frame (x forward, y left, at the rear axle)."""
 
 from __future__ import annotations
 
+import math
 from functools import lru_cache
+
+import numpy as np
 
 DEFAULT_UTM_ZONE = 52  # DGIST campus, near 35.70 N, 128.45 E
 DEFAULT_NORTH = True
@@ -52,3 +56,11 @@ def fix_to_utm(fix, zone: int) -> tuple[float, float]:
 def _utm(lat: float, lon: float, zone: int) -> tuple[float, float]:
     x, y = wgs84_to_utm(lat, lon, zone)
     return float(x), float(y)
+
+
+def world_to_vehicle(points: np.ndarray, x: float, y: float, yaw: float) -> np.ndarray:
+    """UTM points (N, 2) -> vehicle frame of a rear axle at (x, y) with ``yaw``: the proper 2-D
+    rotation of (path - vehicle)."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    dx, dy = points[:, 0] - x, points[:, 1] - y
+    return np.column_stack([c * dx + s * dy, -s * dx + c * dy])

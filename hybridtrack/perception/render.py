@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from hybridtrack.geo import world_to_vehicle
 from hybridtrack.maps.hdmap import HDMap
 from hybridtrack.sensors.camera import IMAGE_HEIGHT, IMAGE_WIDTH, CameraModel, LaneFrame
 from hybridtrack.sensors.oracle import OracleSegmenter
@@ -99,20 +100,14 @@ class RoadRenderer:
         return bool(self._tunnel is not None and self._tunnel[self.hdmap.index(s)])
 
     # --- geometry helpers ---
-    def _to_vehicle(self, pts: np.ndarray, x: float, y: float, yaw: float) -> tuple[np.ndarray, np.ndarray]:
-        c, sn = math.cos(yaw), math.sin(yaw)
-        dx, dy = pts[:, 0] - x, pts[:, 1] - y
-        return c * dx + sn * dy, -sn * dx + c * dy
+    @staticmethod
+    def _to_vehicle(pts: np.ndarray, x: float, y: float, yaw: float) -> tuple[np.ndarray, np.ndarray]:
+        v = world_to_vehicle(pts, x, y, yaw)
+        return v[:, 0], v[:, 1]
 
     def _project(self, pts3: np.ndarray) -> np.ndarray:
-        """(N, 3) vehicle-frame points -> (N, 2) pixels; NaN behind the camera."""
-        cam = self.camera
-        pc = cam.vehicle_to_camera(pts3)
-        z = pc[:, 2]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            uv = (pc @ cam.K.T)[:, :2] / z[:, None]
-        uv[z <= 0.5] = np.nan
-        return uv
+        """(N, 3) vehicle-frame points -> (N, 2) pixels; NaN within 0.5 m of the camera plane or behind it."""
+        return self.camera.vehicle_to_image(pts3, 0.5)
 
     def _active(self, s: float) -> list[int]:
         return [i for i, b in enumerate(self.hdmap.boundaries) if b.s[0] <= s + 5.0 and b.s[-1] >= s]

@@ -67,10 +67,15 @@ class CameraModel:
         pts = np.empty((len(xy), 3))
         pts[:, :2] = xy
         pts[:, 2] = 0.0
+        return self.vehicle_to_image(pts)
+
+    def vehicle_to_image(self, pts: np.ndarray, min_depth: float = 1e-6) -> np.ndarray:
+        """(N, 3) vehicle-frame points -> (N, 2) pixels (u, v); NaN nearer the camera plane than
+        ``min_depth`` [m] or behind it."""
         pc = self.vehicle_to_camera(pts)
         z = pc[:, 2]
-        uv = np.full((len(xy), 2), np.nan)
-        np.divide((pc @ self.K.T)[:, :2], z[:, None], out=uv, where=(z > 1e-6)[:, None])
+        uv = np.full((len(pts), 2), np.nan)
+        np.divide((pc @ self.K.T)[:, :2], z[:, None], out=uv, where=(z > min_depth)[:, None])
         return uv
 
     def image_to_ground(self, uv: np.ndarray) -> np.ndarray:

@@ -10,6 +10,7 @@ import math
 import numpy as np
 
 from hybridtrack.errors import PathError
+from hybridtrack.geo import world_to_vehicle
 from hybridtrack.jit import jit
 from hybridtrack.units import KMH_PER_MPS
 
@@ -105,14 +106,6 @@ def pure_pursuit_angle(tx: float, ty: float, wheelbase: float) -> float:
         raise PathError("target point at the rear axle: no pure-pursuit angle")
     alpha = math.atan2(ty, tx)
     return math.atan(2.0 * wheelbase * math.sin(alpha) / ld)
-
-
-def world_to_vehicle(points: np.ndarray, x: float, y: float, yaw: float) -> np.ndarray:
-    """UTM points (N, 2) -> vehicle frame of a rear axle at (x, y) with ``yaw``: the proper 2-D
-    rotation of (path - vehicle)."""
-    c, s = math.cos(yaw), math.sin(yaw)
-    dx, dy = points[:, 0] - x, points[:, 1] - y
-    return np.column_stack([c * dx + s * dy, -s * dx + c * dy])
 
 
 def paper_pixel_transform(path_xy: np.ndarray, global_x: float, global_y: float, yaw_deg: float,
