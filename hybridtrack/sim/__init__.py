@@ -1,6 +1,6 @@
 """Closed-loop simulation: several sensor rates, explicit latencies, shadow mode, SimResult."""
 
-from hybridtrack.sim.result import SimResult
-from hybridtrack.sim.simulator import SimConfig, simulate
+from hybridtrack.sim.result import SafeState, SimResult
+from hybridtrack.sim.simulator import SimConfig, Simulator, simulate
 
-__all__ = ["SimConfig", "SimResult", "simulate"]
+__all__ = ["SafeState", "SimConfig", "SimResult", "Simulator", "simulate"]
