@@ -17,5 +17,9 @@ def gps_reliable(fix: GnssFix | None, now: float | None = None, max_age: float =
 
 
 def lane_reliable(lanes) -> bool:
-    """Equation 7: a vision path exists and |its offset at the vehicle| < lane width / 5."""
+    """Equation 7: a vision path exists and |its offset at the vehicle| < lane width / 5.
+
+    >>> lane_reliable(None)
+    False
+    """
     return lanes is not None and lanes.path is not None and bool(lanes.lane_reliability)

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hybridtrack.maps.scenario import Scenario, _build, builtin_names, load_scenario
+from hybridtrack.maps.scenario import Scenario, build_scenario, builtin_names, load_scenario
 from hybridtrack.perception.render import Look, RenderedFrame, RoadRenderer
 from hybridtrack.sensors.camera import CameraModel
 from hybridtrack.vehicle.params import IONIQ_ELECTRIC_2020
@@ -48,7 +48,7 @@ def random_scenario(rng: np.random.Generator, name: str = "random") -> Scenario:
         _junction_box(rng, data)
     else:
         _open_road(rng, data)
-    return _build(data, f"random road ({name}, {family})")
+    return build_scenario(data, f"random road ({name}, {family})")
 
 
 def _lanes(rng: np.random.Generator, width: float, same: int, opposing: int) -> dict:

@@ -144,7 +144,16 @@ class PurePursuit:
 
 
 class PurePursuitVision(PurePursuit):
-    """``pp-vision``: Pure pursuit on the lane pipeline's vision path."""
+    """``pp-vision``: Pure pursuit on the lane pipeline's vision path (``obs.lanes``).
+
+    Examples
+    --------
+    >>> from hybridtrack.trackers import Observation
+    >>> cmd = PurePursuitVision(IONIQ_ELECTRIC_2020).command(Observation(t=0.0, speed=5.0))
+    Traceback (most recent call last):
+    ...
+    hybridtrack.errors.ObservationError: no lane measurement yet
+    """
 
     name = "pp-vision"
     needs = frozenset({"camera"})

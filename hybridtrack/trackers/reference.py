@@ -42,6 +42,19 @@ class ReferenceDriverParams:
 
 
 class ReferenceDriver:
+    """The ``reference`` driver: reads the true state (``obs.truth``) and the map.
+
+    Examples
+    --------
+    >>> from hybridtrack.maps import load_scenario
+    >>> from hybridtrack.trackers import Observation
+    >>> from hybridtrack.vehicle import IONIQ_ELECTRIC_2020 as car
+    >>> ReferenceDriver(car, load_scenario("straight").hdmap).command(Observation(t=0.0, speed=5.0))
+    Traceback (most recent call last):
+    ...
+    hybridtrack.errors.ObservationError: the reference driver needs the true state (obs.truth)
+    """
+
     name = "reference"
     needs = frozenset({"truth"})
 

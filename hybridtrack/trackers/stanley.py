@@ -119,7 +119,15 @@ class Stanley:
 
 
 class StanleyGps(Stanley):
-    """``stanley-gps``: Stanley on the HD map's path, located with GNSS and IMU."""
+    """``stanley-gps``: Stanley on the HD map's path, located with GNSS and IMU.
+
+    Examples
+    --------
+    >>> StanleyGps(IONIQ_ELECTRIC_2020, None)
+    Traceback (most recent call last):
+    ...
+    hybridtrack.errors.HybridtrackError: stanley-gps needs an HDMap (hybridtrack.maps.HDMap), got NoneType; without a map, use the path-agnostic algorithm's steer(path, pose, speed)
+    """
 
     name = "stanley-gps"
     needs = frozenset({"gnss", "imu"})

@@ -62,9 +62,9 @@ def test_slow_downs_start_before_the_curves():
     speed = data["speed"]
     assert speed[0]["from"] == 0
     # every drop of the limit comes before the road curves there (the lead-in of a curve)
-    from hybridtrack.maps.scenario import _build
+    from hybridtrack.maps import build_scenario
 
-    hd = _build(data, "test").hdmap
+    hd = build_scenario(data, "test").hdmap
     for prev, z in zip(speed, speed[1:], strict=False):
         if z["kmh"] < prev["kmh"]:
             i = hd.index(z["from"])
