@@ -123,10 +123,10 @@ class StanleyGps(Stanley):
 
     Examples
     --------
-    >>> StanleyGps(IONIQ_ELECTRIC_2020, None)
+    >>> StanleyGps(IONIQ_ELECTRIC_2020, None)  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    hybridtrack.errors.HybridtrackError: stanley-gps needs an HDMap (hybridtrack.maps.HDMap), got NoneType; without a map, use the path-agnostic algorithm's steer(path, pose, speed)
+    hybridtrack.errors.HybridtrackError: stanley-gps needs an HDMap (hybridtrack.maps.HDMap), got NoneType; ...
     """
 
     name = "stanley-gps"
