@@ -95,10 +95,23 @@ def test_largest_steering_jump_at_a_switch():
     assert m.max_switch_jump_deg(make_result()) is None
 
 
-def test_the_papers_numbers_are_at_hand():
-    from hybridtrack.metrics.paper import paper_result
+def test_the_papers_rows_agree_with_its_success_column_and_spec_section_8():
+    """Every row of Tables 4 and 5 as the bench prints it: a failed run has no tracking metric
+    (the paper's "-") but its shadow RMSE(steer); the Success column is SPEC's; the scenes the
+    paper did not drive have no row."""
+    from hybridtrack.metrics.paper import COLUMNS, paper_result
 
-    assert paper_result("roundabout", "stanley-gps")["rmse_steer_deg"] == 5.912
-    assert paper_result("tunnel", "hybrid-paper") == paper_result("tunnel", "hybrid")
-    assert paper_result("roundabout", "pp-gps")["success"] is False
-    assert paper_result("circuit", "hybrid") is None
+    failing = {("roundabout", "pp-vision"), ("roundabout", "pp-gps"), ("intersection", "pp-vision"),
+               ("tunnel", "pp-gps"), ("tunnel", "stanley-gps")}
+    scenes = ("straight", "slight_curve", "steep_curve", "junctions", "roundabout", "intersection", "tunnel")
+    for scene in scenes:
+        for tracker in ("pp-vision", "pp-gps", "stanley-gps", "hybrid-paper", "hybrid"):
+            row = paper_result(scene, tracker)
+            assert set(row) == set(COLUMNS)
+            assert row["success"] is ((scene, tracker) not in failing)
+            if not row["success"]:
+                assert row["rmse_lateral_m"] is None and row["distance_m"] is None
+            if scene != "tunnel" or row["success"]:
+                assert row["rmse_steer_deg"] > 0.0
+        assert paper_result(scene, "hybrid-paper") == paper_result(scene, "hybrid")  # the paper has one hybrid
+    assert paper_result("circuit", "hybrid") is None and paper_result("shuttle", "pp-vision") is None

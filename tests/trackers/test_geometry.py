@@ -18,9 +18,13 @@ from hybridtrack.trackers.spline import resample
 
 @pytest.mark.parametrize(("kmh", "expected"), [(20.0, 19.0), (0.0, 19 + 10 * (1 / (1 + math.exp(4 / 3)) - 0.5)),
                                                (35.0, 19 + 10 * (1 / (1 + math.exp(-1)) - 0.5)), (300.0, 24.0)])
-def test_lookahead_is_the_clamped_sigmoid(kmh, expected):
+def test_lookahead_is_the_sigmoid(kmh, expected):
     assert lookahead_distance(kmh / 3.6) == pytest.approx(expected)
-    assert 2.0 <= lookahead_distance(kmh / 3.6) <= 29.0
+
+
+def test_the_lookahead_spans_16_to_24_m_so_specs_clamp_never_binds():
+    ld = [lookahead_distance(v) for v in np.linspace(0.0, 100.0, 1001)]
+    assert min(ld) == pytest.approx(16.086, abs=1e-3) and max(ld) < 24.0
 
 
 def test_lookahead_grows_with_speed():
