@@ -59,35 +59,51 @@ def test_hybrid_trackers_hand_over_on_the_roundabout_and_in_the_tunnel(name):
     assert {tn.active_names[i] for i in set(tn.active[inside]) if i >= 0} == {"pp-vision"}
 
 
-def test_hybrid_debounces_one_unreliable_frame_but_not_a_missing_path_nor_a_start_without_a_good_one():
-    from types import SimpleNamespace
+def _drive(hybrid, frames, gps=True, v=8.0, s0=20.0):
+    """Feed ``hybrid`` one observation every 0.05 s, as a car sees it centred in its lane on the
+    straight built-in road: exact IMU, a GNSS fix (RTK fixed, or a plain fix without ``gps``), and
+    per frame a vision path along the lane ("good"), the same path failing equation 7 ("outlier"),
+    one 1 m to the left failing it ("left"), or none ("none"). Returns the commands."""
+    import math
 
     import numpy as np
 
-    from hybridtrack.maps.scenario import load_scenario
-    from hybridtrack.observer.hybrid import IMPROVED, PAPER, Hybrid
-    from hybridtrack.observer.reliability import lane_reliable
+    from hybridtrack.lanes import LaneResult
+    from hybridtrack.sensors import GnssFix, ImuSample
+    from hybridtrack.trackers import Observation
     from hybridtrack.vehicle import IONIQ_ELECTRIC_2020 as CAR
 
-    def obs(t, path=True, reliable=1):
-        return SimpleNamespace(t=t, lanes=SimpleNamespace(path=np.zeros((31, 2)) if path else None,
-                                                          lane_reliability=reliable))
+    out = []
+    for k, kind in enumerate(frames):
+        t = k * 0.05
+        x, y, yaw = hybrid.hdmap.pose_at(s0 + v * t)
+        antenna = (x + CAR.gnss_x * math.cos(yaw), y + CAR.gnss_x * math.sin(yaw))
+        fix = GnssFix(time_of_day=t, lat=35.7, lon=128.45, quality=4 if gps else 1, hdop=0.8 if gps else 5.0,
+                      satellites=12, stamp=t, utm=antenna)
+        path = None if kind == "none" else np.column_stack([np.linspace(5.0, 30.0, 31),
+                                                            np.full(31, 1.0 if kind == "left" else 0.0)])
+        lanes = LaneResult(path=path, lane_reliability=int(kind == "good"), lanes=(), lane_width=3.5, stamp=t,
+                           offset_at_vehicle=None if path is None else float(path[0, 1]),
+                           source="none" if path is None else "both")
+        out.append(hybrid.command(Observation(t=t, speed=v, gnss=fix, imu=ImuSample(t, yaw, 0.0), lanes=lanes)))
+    return out
 
-    def lanes_ok(hybrid, o):
-        return hybrid._lanes_ok(o, lane_reliable(o.lanes))
 
-    sc = load_scenario("straight")
-    h = Hybrid(CAR, sc.hdmap, IMPROVED, "hybrid")
-    assert not lanes_ok(h, obs(0.0, reliable=0))  # no reliable path seen yet: nothing to steer on, Table 3
-    h._good_lanes = obs(0.0).lanes  # what the vision gate keeps (_run_all)
-    assert lanes_ok(h, obs(0.0))
-    assert lanes_ok(h, obs(0.05, reliable=0))  # an outlier frame: still reliable
-    assert lanes_ok(h, obs(0.10))
-    assert lanes_ok(h, obs(0.15, reliable=0))
-    assert not lanes_ok(h, obs(0.25, reliable=0))  # unreliable for 0.1 s: now it counts
-    assert not lanes_ok(h, obs(0.30, path=False))  # no path: at once
-    paper = Hybrid(CAR, sc.hdmap, PAPER, "hybrid-paper")
-    assert not lanes_ok(paper, obs(0.0, reliable=0))  # Table 3 exactly: no debounce
+def test_hybrid_debounces_one_unreliable_frame_but_not_a_missing_path_nor_a_start_without_a_good_one():
+    from hybridtrack.maps.scenario import load_scenario
+    from hybridtrack.observer.hybrid import IMPROVED, PAPER, Hybrid
+    from hybridtrack.vehicle import IONIQ_ELECTRIC_2020 as CAR
+
+    hd = load_scenario("straight").hdmap
+    frames = ["good"] * 10 + ["outlier"] + ["good"] * 10 + ["outlier"] * 4 + ["good"] * 20 + ["none"]
+    who = [c.source for c in _drive(Hybrid(CAR, hd, IMPROVED), frames)]
+    assert who[:21] == ["pp-vision"] * 21  # one outlier frame: control stays with the vision path
+    assert who[24] == "pp-gps"  # unreliable for 0.15 s: now it counts (Table 3: GPS and no lanes)
+    assert who[44] == "pp-vision" and who[45] == "pp-gps"  # no path at all: at once (past the dwell time)
+    paper = [c.source for c in _drive(Hybrid(CAR, hd, PAPER), frames)]
+    assert paper[10] == "pp-gps"  # Table 3 exactly: no debounce
+    start = [c.source for c in _drive(Hybrid(CAR, hd, IMPROVED), ["outlier", "outlier"])]
+    assert start == ["pp-gps", "pp-gps"]  # no reliable path seen yet: nothing to debounce towards
 
 
 def test_hybrid_blends_in_the_tracker_the_map_announces_before_the_switch():
@@ -113,33 +129,16 @@ def test_hybrid_blends_in_the_tracker_the_map_announces_before_the_switch():
 
 
 def test_hybrid_steers_pp_vision_on_the_last_reliable_path_while_gps_can_take_over():
-    from types import SimpleNamespace
-
-    import numpy as np
-
+    """An outlier frame (a path 1 m to the left that fails equation 7) inside the debounce: with GPS
+    to fall back on, pp-vision keeps steering on the last reliable path; without GPS it has only
+    that frame and steers towards it."""
     from hybridtrack.maps.scenario import load_scenario
-    from hybridtrack.observer.hybrid import IMPROVED, PAPER, Hybrid
-    from hybridtrack.trackers.base import Observation, SteeringCommand
+    from hybridtrack.observer.hybrid import IMPROVED, Hybrid
     from hybridtrack.vehicle import IONIQ_ELECTRIC_2020 as CAR
 
-    seen = []
-
-    class Probe:
-        rate_hz = 20.0
-
-        def command(self, obs):
-            seen.append(obs.lanes)
-            return SteeringCommand(0.0, source="pp-vision")
-
-    good = SimpleNamespace(path=np.zeros((31, 2)), lane_reliability=1)
-    bad = SimpleNamespace(path=np.ones((31, 2)), lane_reliability=0)
-    sc = load_scenario("straight")
-    for params, expected in ((IMPROVED, [good, good, bad]), (PAPER, [good, bad, bad])):
-        h = Hybrid(CAR, sc.hdmap, params, "h")
-        h.trackers = {"pp-vision": Probe()}
-        h._next_run = {"pp-vision": -1e9}
-        seen.clear()
-        h._run_all(Observation(t=0.0, speed=5.0, lanes=good), True, True)
-        h._run_all(Observation(t=0.05, speed=5.0, lanes=bad), True, False)  # an outlier: the last good path
-        h._run_all(Observation(t=0.10, speed=5.0, lanes=bad), False, False)  # no GPS to fall back on: as it is
-        assert seen == expected
+    hd = load_scenario("straight").hdmap
+    frames = ["good"] * 10 + ["left"]
+    with_gps = _drive(Hybrid(CAR, hd, IMPROVED), frames)
+    assert with_gps[-1].source == "pp-vision" and with_gps[-1].steer == pytest.approx(with_gps[-2].steer, abs=1e-3)
+    without = _drive(Hybrid(CAR, hd, IMPROVED), frames, gps=False)
+    assert without[-1].source == "pp-vision" and without[-1].steer > without[-2].steer + 0.005
