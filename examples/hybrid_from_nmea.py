@@ -1,6 +1,6 @@
 """The hybrid observer outside the simulator, fed by the NMEA lines of a real receiver's log and lane
 label images (drawn from the map here; in your car, your network's), on an HD map (a straight road
-east from 20 m behind the first fix). Usage: python examples/hybrid_from_nmea.py [NMEA_LOG]"""
+east from 20 m behind the first fix). Usage: python examples/hybrid_from_nmea.py NMEA_LOG"""
 
 import sys
 from dataclasses import replace
@@ -16,7 +16,7 @@ from hybridtrack.sensors.oracle import OracleSegmenter
 from hybridtrack.trackers import Observation
 from hybridtrack.vehicle import IONIQ_ELECTRIC_2020 as car
 
-log = Path(sys.argv[1] if len(sys.argv) > 1 else Path(__file__).parents[2] / "shared/data/nmea/nmea-rtk.log")
+log = Path(sys.argv[1]) if len(sys.argv) > 1 else sys.exit(__doc__)  # e.g. ../shared/data/nmea/nmea-rtk.log
 reader = NmeaReader()
 fixes = [fix for line in log.read_text().splitlines() if (fix := reader.feed(line)) is not None and fix.has_position]
 first, zone = fixes[0], utm_zone_of(fixes[0].lon)

@@ -1,4 +1,5 @@
-"""A tracker of your own, run by hybridtrack's bench and campaigns by its import path:
+"""A tracker of your own, run by hybridtrack's bench and campaigns by its file's path (from the
+repository's root here; any relative or absolute path to the file works):
 
     hybridtrack bench --scenario slight_curve --tracker examples/my_tracker.py:make_tracker --tracker stanley-gps
 

@@ -14,8 +14,12 @@ class UnknownNameError(HybridtrackError):
 
     def __init__(self, kind: str, name: str, valid: list[str]):
         super().__init__(f"unknown {kind} {name!r}; valid {kind}s: {', '.join(valid)}")
+        self.kind = kind
         self.name = name
         self.valid = valid
+
+    def __reduce__(self):  # raised in a worker process, it must cross back to the parent
+        return type(self), (self.kind, self.name, self.valid)
 
 
 class PluginError(HybridtrackError):

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from hybridtrack.errors import HybridtrackError
+from hybridtrack.errors import HybridtrackError, PluginError
 from hybridtrack.geo import fix_to_utm
 from hybridtrack.maps.scenario import Scenario, load_scenario
 from hybridtrack.perception.render import RgbCamera
@@ -294,7 +294,11 @@ class Simulator:
             o = obs if "truth" in trk.needs else blind
             t0 = time.perf_counter_ns()
             if trk is driver:
-                cmd = _safe_command(trk, o)
+                try:
+                    cmd = _safe_command(trk, o)
+                except Exception as exc:  # a bug in the tracker, not bad input: the run cannot go on
+                    raise PluginError(f"tracker {label[id(trk)]!r} raised {type(exc).__name__}: {exc} "
+                                      f"at t = {t:.2f} s") from exc
             else:  # a shadow that crashes must not end the run it watches: no command, the error kept
                 try:
                     cmd = _safe_command(trk, o)
@@ -357,6 +361,8 @@ def _safe_command(trk: Tracker, obs: Observation) -> SteeringCommand:
         cmd = trk.command(obs)
     except HybridtrackError as exc:
         return SteeringCommand(None, source=trk.name, reason=str(exc))
+    if not isinstance(cmd, tuple) or not hasattr(cmd, "steer"):
+        raise PluginError(f"tracker {trk.name!r} returned {type(cmd).__name__}, not a SteeringCommand")
     if cmd.steer is not None and not math.isfinite(cmd.steer):
         return SteeringCommand(None, source=trk.name, reason="non-finite steering")
     return cmd

@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING, NamedTuple, Protocol
 
 import numpy as np
 
-from hybridtrack.errors import HybridtrackError, ObservationError
+from hybridtrack.errors import HybridtrackError, ObservationError, PathError
 from hybridtrack.trackers.geometry import check_path
 
 if TYPE_CHECKING:
@@ -58,6 +58,9 @@ class Tracker(Protocol):
     def command(self, obs: Observation) -> SteeringCommand: ...
 
 
+MAX_SPEED = 100.0  # [m/s] beyond any road vehicle: a larger speed is a unit or sensor error
+
+
 def check_call(path, pose, speed, dt) -> tuple[np.ndarray, float, float, float, float, float | None]:
     """The arguments of ``steer(path, pose, speed, dt)`` checked: (path, x, y, yaw, speed, dt), or
     PathError / ObservationError naming what is wrong."""
@@ -66,21 +69,27 @@ def check_call(path, pose, speed, dt) -> tuple[np.ndarray, float, float, float, 
         x, y, yaw = (float(v) for v in pose)
     except (TypeError, ValueError) as exc:
         raise ObservationError(f"pose must be (x, y, yaw), got {pose!r}") from exc
-    speed = float(speed)
+    try:
+        speed = float(speed)
+        dt = None if dt is None else float(dt)
+    except (TypeError, ValueError) as exc:
+        raise ObservationError(f"speed and dt must be numbers, got {speed!r} and {dt!r}") from exc
     if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(yaw)):
         raise ObservationError(f"pose is not finite: {(x, y, yaw)}")
-    if not math.isfinite(speed):
-        raise ObservationError(f"speed is not finite: {speed}")
-    if dt is not None:
-        dt = float(dt)
-        if not (math.isfinite(dt) and dt > 0.0):
-            raise ObservationError(f"dt must be a positive time in seconds, got {dt}")
+    if not (math.isfinite(speed) and abs(speed) <= MAX_SPEED):
+        raise ObservationError(f"speed must be finite and within +-{MAX_SPEED:.0f} m/s, got {speed}")
+    if dt is not None and not (math.isfinite(dt) and dt > 0.0):
+        raise ObservationError(f"dt must be a positive time in seconds, got {dt}")
     return path, x, y, yaw, speed, dt
 
 
-def nearest_index(path: np.ndarray, x: float, y: float) -> int:
-    """The index of the path point nearest to (x, y), where a path is read from (windowing)."""
-    return int(np.argmin((path[:, 0] - x) ** 2 + (path[:, 1] - y) ** 2))
+def nearest_index(path: np.ndarray, x: float, y: float, yaw: float) -> int:
+    """The index of the path point nearest to (x, y), where a path is read from (windowing); a
+    PathError if the path ends there behind the rear axle (nothing ahead to track)."""
+    i = int(np.argmin((path[:, 0] - x) ** 2 + (path[:, 1] - y) ** 2))
+    if i == len(path) - 1 and (path[i, 0] - x) * math.cos(yaw) + (path[i, 1] - y) * math.sin(yaw) <= 0.0:
+        raise PathError("the path ends behind the rear axle: nothing ahead to track")
+    return i
 
 
 def require_map(hdmap: HDMap | None, tracker: str) -> HDMap:

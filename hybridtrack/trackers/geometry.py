@@ -35,7 +35,10 @@ def lookahead_distance(v: float) -> float:
 
 def check_path(path: np.ndarray, name: str = "path") -> np.ndarray:
     """A (N, 2) float path with N >= 2, finite, without repeated consecutive points; else PathError."""
-    p = path if isinstance(path, np.ndarray) and path.dtype == np.float64 else np.asarray(path, dtype=float)
+    try:
+        p = path if isinstance(path, np.ndarray) and path.dtype == np.float64 else np.asarray(path, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise PathError(f"{name} must be an (N, 2) array of numbers ({exc})") from exc
     if p.ndim != 2 or p.shape[1] != 2:
         raise PathError(f"{name} must have shape (N, 2), got {p.shape}")
     if len(p) < 2:

@@ -98,20 +98,23 @@ class PurePursuit:
         speed : float
             [m/s]
         dt : float, optional
-            [s] since the previous call (None: 1 / ``rate_hz``); the filter and the rate limit use it.
+            [s] since the previous call (None: 1 / ``rate_hz``); the filter and the rate limit use it
+            (a dt longer than the filter's period is integrated in steps of at most that period).
 
         Raises
         ------
         PathError
-            A path that is not (N, 2), has fewer than two points, NaN or repeated points, or
-            lies wholly behind the rear axle.
+            A path that is not (N, 2) numbers, has fewer than two points, NaN or repeated points,
+            or ends behind the rear axle.
         ObservationError
-            A non-finite pose, speed or dt.
+            A pose, speed or dt that is not a finite number (speed beyond +-100 m/s, dt <= 0).
         """
         path, x, y, yaw, speed, dt = check_call(path, pose, speed, dt)
-        lo = nearest_index(path, x, y)
-        return SteeringCommand(self._cycle(path, lo, len(path), speed, math.cos(yaw), math.sin(yaw), x, y, 0.0, dt),
-                               self.name)
+        lo = min(nearest_index(path, x, y, yaw), len(path) - 2)  # (the scan needs a segment)
+        steer = self._cycle(path, lo, len(path), speed, math.cos(yaw), math.sin(yaw), x, y, 0.0, dt)
+        if not math.isfinite(steer):
+            raise ObservationError(f"no finite steering for speed {speed} and pose {(x, y, yaw)}")
+        return SteeringCommand(steer, self.name)
 
     def steer_window(self, rows: np.ndarray, lo: int, hi: int, x: float, y: float, yaw: float, v: float,
                      spacing: float = 0.0) -> float:
@@ -136,8 +139,11 @@ class PurePursuit:
         raw += self._k_us * v * v * 2.0 * ty / (tx * tx + ty * ty)
         if dt is None:
             limited = rate_compensate(self._pid(raw), self._steer, self._threshold)
-        else:
-            limited = rate_compensate(self._pid(raw, dt), self._steer, self.p.max_rate * dt)
+        else:  # the filter in steps no longer than its period (stable at any dt), the raw angle held
+            n = max(1, math.ceil(dt * self.rate_hz - 1e-9))
+            for _ in range(n):
+                filtered = self._pid(raw, dt / n)
+            limited = rate_compensate(filtered, self._steer, self.p.max_rate * dt)
         lim = self._max_steer
         self._steer = lim if limited > lim else -lim if limited < -lim else limited
         return self._steer

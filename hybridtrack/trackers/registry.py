@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import importlib
 import importlib.util
+import math
 import sys
 from collections.abc import Callable
 from importlib.metadata import entry_points
@@ -116,7 +117,11 @@ def _from_path(spec: str) -> TrackerFactory:
                 loader = importlib.util.spec_from_file_location(name, path.resolve())
                 module = importlib.util.module_from_spec(loader)
                 sys.modules[name] = module  # (before running it: dataclasses and pickling look it up)
-                loader.loader.exec_module(module)
+                try:
+                    loader.loader.exec_module(module)
+                except BaseException:
+                    del sys.modules[name]  # a half-loaded module is not a plugin
+                    raise
         else:
             module = importlib.import_module(target)
     except PluginError:
@@ -167,4 +172,9 @@ def make_tracker(name: str, vehicle: VehicleParams, hdmap: HDMap | None, **param
     if missing:
         raise PluginError(f"tracker {name!r}: its factory returned {type(tracker).__name__}, "
                           f"which lacks {', '.join(missing)} (see hybridtrack.trackers.Tracker)")
+    rate = tracker.rate_hz
+    if isinstance(rate, bool) or not isinstance(rate, (int, float)) or not (math.isfinite(rate) and rate > 0):
+        raise PluginError(f"tracker {name!r}: rate_hz must be a positive number of Hz, got {rate!r}")
+    if not isinstance(tracker.needs, (set, frozenset)) or not all(isinstance(n, str) for n in tracker.needs):
+        raise PluginError(f"tracker {name!r}: needs must be a set of sensor names, got {tracker.needs!r}")
     return tracker

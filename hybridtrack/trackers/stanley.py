@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from hybridtrack.trackers.base import Observation, SteeringCommand, check_call, require_map
+from hybridtrack.trackers.base import Observation, SteeringCommand, check_call, nearest_index, require_map
 from hybridtrack.trackers.localization import N_WAYPOINTS, GpsPathClient, LocalizationParams
 from hybridtrack.trackers.spline import is_even, nearest_sample, resample
 from hybridtrack.units import wrap_angle
@@ -90,11 +90,15 @@ class Stanley:
 
     def steer(self, path, pose=(0.0, 0.0, 0.0), speed: float = 0.0, dt: float | None = None) -> SteeringCommand:
         """One cycle: ``path`` (N, 2) ordered along the path, ``pose`` (x, y, yaw) of the rear axle in
-        its frame, ``speed`` [m/s]; ``dt`` is accepted for the common interface. The nearest
-        point is searched on the whole path (resampled every ``params.step``), so a path that
-        starts behind the car needs no windowing. PathError / ObservationError on bad input."""
+        its frame, ``speed`` [m/s]; ``dt`` is accepted for the common interface (no filter). The
+        path is read around the point nearest to the rear axle (10 points behind it to 50 ahead,
+        resampled every ``params.step``), so a path that starts behind the car is windowed.
+        PathError (also for a path that ends behind the car) / ObservationError on bad input."""
         path, x, y, yaw, speed, dt = check_call(path, pose, speed, dt)
-        return SteeringCommand(self._steer_at(path, x, y, yaw, speed, None), self.name)
+        i = nearest_index(path, x, y, yaw)
+        # the spline near the car: from 10 points behind the nearest to 50 ahead (a long path would
+        # cost a solve of its whole length every call)
+        return SteeringCommand(self._steer_at(path[max(i - 10, 0) : i + 50], x, y, yaw, speed, None), self.name)
 
     def steer_window(self, rows: np.ndarray, lo: int, hi: int, x: float, y: float, yaw: float, v: float) -> float:
         """One cycle on the evenly spaced rows[lo:hi] (the HD map's validated waypoints, from the

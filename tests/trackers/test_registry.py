@@ -86,6 +86,10 @@ def test_a_factory_by_import_path_module_or_file(tmp_path, monkeypatch):
     ("{path}:make", "def make(vehicle, hdmap): raise ValueError('bad map')\n", "factory raised ValueError: bad map"),
     ("{path}:make", "def make(vehicle, hdmap): return 42\n", "lacks command, reset, rate_hz, needs"),
     ("nofile.py:make", None, "no such file"),
+    ("{path}:make", "class T:\n    name, rate_hz, needs = 't', 0.0, frozenset()\n    def reset(self, steer=0.0): pass\n"
+                    "    def command(self, obs): pass\ndef make(vehicle, hdmap): return T()\n", "rate_hz must be"),
+    ("{path}:make", "class T:\n    name, rate_hz, needs = 't', 10.0, 'gnss'\n    def reset(self, steer=0.0): pass\n"
+                    "    def command(self, obs): pass\ndef make(vehicle, hdmap): return T()\n", "needs must be"),
 ])
 def test_a_factory_that_does_not_load_or_build_is_a_plugin_error(tmp_path, spec, body, match):
     path = _plugin_file(tmp_path, body) if body else tmp_path / "absent.py"
@@ -122,3 +126,34 @@ def test_installed_entry_points_add_trackers_by_name(tmp_path, monkeypatch):
         sys.modules.pop("ep_plugin", None)
         reload_plugins()
     assert "ep-tracker" not in tracker_names()
+
+
+def test_a_plugin_file_that_fails_to_load_fails_again_not_half_loaded(tmp_path):
+    path = _plugin_file(tmp_path, "def make(vehicle, hdmap): pass\nraise RuntimeError('half way')\n")
+    for _ in range(2):
+        with pytest.raises(PluginError, match="half way"):
+            make_tracker(f"{path}:make", CAR, HD)
+
+
+def test_a_driving_tracker_that_crashes_or_returns_no_command_is_a_plugin_error_naming_it():
+    from hybridtrack.sim import simulate
+
+    class Crashes(_Fixed):
+        def command(self, obs):
+            raise KeyError("bug")
+
+    class ReturnsNothing(_Fixed):
+        def command(self, obs):
+            return None
+
+    with pytest.raises(PluginError, match="'fixed' raised KeyError"):
+        simulate("straight", Crashes())
+    with pytest.raises(PluginError, match="returned NoneType, not a SteeringCommand"):
+        simulate("straight", ReturnsNothing())
+
+
+def test_an_unknown_name_raised_in_a_worker_reaches_the_parent():
+    import pickle
+
+    err = pickle.loads(pickle.dumps(UnknownNameError("tracker", "nope", ["a", "b"])))
+    assert isinstance(err, UnknownNameError) and err.name == "nope" and "valid trackers: a, b" in str(err)

@@ -146,8 +146,13 @@ def test_a_path_that_starts_behind_the_car_is_windowed_not_refused(trk):
     (np.repeat(STRAIGHT[:1], 4, axis=0), (0, 0, 0), 5.0, None, PathError, "repeated"),
     (STRAIGHT, (0.0, float("nan"), 0.0), 5.0, None, ObservationError, "pose is not finite"),
     (STRAIGHT, (0.0, 0.0), 5.0, None, ObservationError, "pose must be"),
-    (STRAIGHT, (0, 0, 0), float("inf"), None, ObservationError, "speed is not finite"),
+    (STRAIGHT, (0, 0, 0), float("inf"), None, ObservationError, "speed must be finite"),
     (STRAIGHT, (0, 0, 0), 5.0, 0.0, ObservationError, "dt must be"),
+    (STRAIGHT, (0, 0, 0), 1e200, None, ObservationError, "within"),
+    (STRAIGHT, (0, 0, 0), None, None, ObservationError, "must be numbers"),
+    (STRAIGHT, (0, 0, 0), 5.0, "soon", ObservationError, "must be numbers"),
+    ([["a", "b"], [1, 2]], (0, 0, 0), 5.0, None, PathError, "array of numbers"),
+    (STRAIGHT, (60.0, 0.0, 0.0), 5.0, None, PathError, "ends behind the rear axle"),
 ])
 def test_bad_calls_get_a_typed_error_naming_the_problem(path, pose, speed, dt, error, match):
     for trk in (PurePursuit(), Stanley()):
@@ -176,3 +181,24 @@ def test_a_gps_tracker_without_a_map_is_a_typed_error():
             cls(CAR, None)
         with pytest.raises(HybridtrackError, match="got Scenario"):
             cls(CAR, SC)
+
+
+def test_a_path_of_two_points_is_read_without_running_past_its_end():
+    """The nearest point may be the last one: the scan still has a segment (no read beyond it)."""
+    for path in ([[60.0, 0.0], [40.0, 0.0]], [[0.0, 0.0], [40.0, 0.0]]):
+        cmd = PurePursuit().steer(path, (0.0, 0.0, 0.0), 5.0)
+        assert cmd.steer == pytest.approx(0.0, abs=1e-12)
+
+
+def test_a_long_dt_is_integrated_in_steps_and_stays_bounded():
+    pp = PurePursuit(CAR, PP_VISION)  # kp = 8 /s: one step of 0.5 s would be unstable
+    steers = [pp.steer(STRAIGHT + [0.0, 1.0], (0.0, 0.0, 0.0), 5.0, 0.5).steer for _ in range(2000)]
+    assert np.isfinite(steers).all() and max(abs(v) for v in steers) <= CAR.max_steer
+    assert abs(steers[-1] - steers[-2]) < 1e-9  # settled, not oscillating
+
+
+def test_stanley_reads_a_long_path_near_the_car_only():
+    s = np.arange(0.0, 4000.0)
+    path = np.column_stack([s, np.zeros_like(s)])
+    cmd = Stanley().steer(path, (2000.0, -0.5, 0.0), 10.0)  # (a solve of 4000 points would take seconds)
+    assert cmd.steer == pytest.approx(Stanley().steer(path[1990:2050], (2000.0, -0.5, 0.0), 10.0).steer)
