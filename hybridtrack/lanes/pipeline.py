@@ -198,6 +198,12 @@ class LaneProcessor:
             self._pad_cache[valid] = hit
         return hit
 
+    @property
+    def visible_rows(self) -> int:
+        """How many top-view rows, from the far edge, can hold ground the camera sees (the rest,
+        nearer than the image's bottom edge, stay empty and are not warped or fitted)."""
+        return self._rows
+
     def _visible_rows(self, from_camera: bool) -> int:
         """Top-view rows that can hold ground the camera sees: the rows nearer than the image's
         bottom edge stay empty, so the warp skips them."""

@@ -70,7 +70,7 @@ def test_absent_lanes_say_why():
 def test_a_lane_on_too_few_rows_is_fitted_by_a_line_or_refused():
     proc = LaneProcessor(CAM)
     tv, hold = proc.topview, proc.config.holdout
-    rows = [v for v in range(proc._rows) if v % hold][:: 40][:3]  # three fit rows, metres apart
+    rows = [v for v in range(proc.visible_rows) if v % hold][:: 40][:3]  # three fit rows, metres apart
     top = np.zeros((tv.size, tv.size), np.uint8)
     for v in rows[:2]:
         top[v, 140:170] = 2  # two rows: a line, not a curve (their normal equations are singular)

@@ -36,7 +36,7 @@ def test_four_point_form_gives_the_same_homography():
     h = TV.from_camera(CAM)
     assert np.allclose(h4 / h4[2, 2], h / h[2, 2], rtol=1e-4, atol=1e-6)
     proc = LaneProcessor(CAM, homography=h4)
-    assert proc._rows == TV.size  # no camera model: the whole top view is warped
+    assert proc.visible_rows == TV.size  # no camera model: the whole top view is warped
 
 
 def test_straight_lane_is_parallel_and_at_its_width_in_the_top_view():
