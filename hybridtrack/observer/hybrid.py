@@ -313,4 +313,4 @@ def make_hybrid_paper(vehicle: VehicleParams, hdmap: HDMap) -> Hybrid:
 
 def make_hybrid(vehicle: VehicleParams, hdmap: HDMap, params: HybridParams | None = None) -> Hybrid:
     """``hybrid``: ``IMPROVED`` unless ``params`` say otherwise."""
-    return Hybrid(vehicle, hdmap, params if params is not None else IMPROVED, "hybrid")
+    return Hybrid(vehicle, hdmap, params, "hybrid")

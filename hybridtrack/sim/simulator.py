@@ -223,7 +223,7 @@ class Simulator:
             # --- record, then integrate ---
             self.recorder.add(t, state, self.steer_cmd, self.accel, proj, self.active, self.safe, self.latest_fix)
             self.actuator.push(self.steer_cmd)
-            bank = float(self.scenario.bank[proj.index]) if len(self.scenario.bank) else 0.0
+            bank = float(hdmap.bank[proj.index])
             self.state_vec = self.model.step(self.state_vec, self.actuator.rate(self.state_vec[Idx.steer]),
                                              self.accel, cfg.dt, a_lat=G * math.sin(bank))
             self.tick = tick + 1

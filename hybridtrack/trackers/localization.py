@@ -93,6 +93,27 @@ class GpsPathClient:
         return (pose, *self.hdmap.waypoints(s, N_WAYPOINTS))
 
 
+class MapFollower:
+    """What a GPS tracker adds to its path-agnostic algorithm: the map match (``client``), kept
+    or forgotten on ``reset``, and the station it last matched. Mixed in before the algorithm."""
+
+    client: GpsPathClient
+
+    def _follow(self, hdmap, vehicle, localization: LocalizationParams | None) -> None:
+        """Set up the map match (before the algorithm's ``__init__``, which resets)."""
+        self.client = GpsPathClient(hdmap, vehicle.gnss_x, hdmap.utm_zone, localization)
+
+    def reset(self, steer: float = 0.0, station: float | None = None) -> None:
+        """As ``Tracker.reset``; ``station`` [m]: keep following the map from there."""
+        super().reset(steer)
+        self.client.reset(station)
+
+    @property
+    def station(self) -> float | None:
+        """[m] the station on the map the last command matched (None before the first)."""
+        return self.client.s
+
+
 @dataclass(frozen=True)
 class DeadReckoningParams:
     """The error budget of dead reckoning (docs/observer.md says where each figure comes from)."""

@@ -18,7 +18,7 @@ from hybridtrack.errors import ObservationError, PathError
 from hybridtrack.trackers.base import Observation, SteeringCommand, check_call, nearest_index, require_map
 from hybridtrack.trackers.filters import PidFilter, rate_compensate
 from hybridtrack.trackers.geometry import _target, lookahead_distance, pure_pursuit_angle
-from hybridtrack.trackers.localization import N_WAYPOINTS, GpsPathClient, LocalizationParams, check_motion
+from hybridtrack.trackers.localization import N_WAYPOINTS, LocalizationParams, MapFollower, check_motion
 from hybridtrack.vehicle.params import IONIQ_ELECTRIC_2020, VehicleParams
 
 if TYPE_CHECKING:
@@ -179,7 +179,7 @@ class PurePursuitVision(PurePursuit):
         return SteeringCommand(self._cycle(path, 0, len(path), obs.speed, 1.0, 0.0, moved, 0.0, 0.0), self.name)
 
 
-class PurePursuitGps(PurePursuit):
+class PurePursuitGps(MapFollower, PurePursuit):
     """``pp-gps``: Pure pursuit on the HD map's 30-point global path in the vehicle frame.
 
     Examples
@@ -197,18 +197,8 @@ class PurePursuitGps(PurePursuit):
 
     def __init__(self, vehicle: VehicleParams, hdmap: HDMap, params: PurePursuitParams | None = None,
                  localization: LocalizationParams | None = None):
-        self.client = GpsPathClient(require_map(hdmap, self.name), vehicle.gnss_x, hdmap.utm_zone, localization)
+        self._follow(require_map(hdmap, self.name), vehicle, localization)
         super().__init__(vehicle, params if params is not None else PP_GPS)
-
-    def reset(self, steer: float = 0.0, station: float | None = None) -> None:
-        """As ``Tracker.reset``; ``station`` [m]: keep following the map from there."""
-        super().reset(steer)
-        self.client.reset(station)
-
-    @property
-    def station(self) -> float | None:
-        """[m] the station on the map the last command matched (None before the first)."""
-        return self.client.s
 
     def command(self, obs: Observation) -> SteeringCommand:
         pose, rows, lo = self.client.locate(obs)

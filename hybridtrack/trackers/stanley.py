@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from hybridtrack.trackers.base import Observation, SteeringCommand, check_call, nearest_index, require_map
-from hybridtrack.trackers.localization import N_WAYPOINTS, GpsPathClient, LocalizationParams
+from hybridtrack.trackers.localization import N_WAYPOINTS, LocalizationParams, MapFollower
 from hybridtrack.trackers.spline import is_even, nearest_sample, resample
 from hybridtrack.units import wrap_angle
 from hybridtrack.vehicle.params import IONIQ_ELECTRIC_2020, VehicleParams
@@ -122,7 +122,7 @@ class Stanley:
         return self._steer
 
 
-class StanleyGps(Stanley):
+class StanleyGps(MapFollower, Stanley):
     """``stanley-gps``: Stanley on the HD map's path, located with GNSS and IMU.
 
     Examples
@@ -138,18 +138,8 @@ class StanleyGps(Stanley):
 
     def __init__(self, vehicle: VehicleParams, hdmap: HDMap, params: StanleyParams | None = None,
                  localization: LocalizationParams | None = None):
-        self.client = GpsPathClient(require_map(hdmap, self.name), vehicle.gnss_x, hdmap.utm_zone, localization)
+        self._follow(require_map(hdmap, self.name), vehicle, localization)
         super().__init__(vehicle, params)
-
-    def reset(self, steer: float = 0.0, station: float | None = None) -> None:
-        """As ``Tracker.reset``; ``station`` [m]: keep following the map from there."""
-        super().reset(steer)
-        self.client.reset(station)
-
-    @property
-    def station(self) -> float | None:
-        """[m] the station on the map the last command matched (None before the first)."""
-        return self.client.s
 
     def command(self, obs: Observation) -> SteeringCommand:
         pose, rows, lo = self.client.locate(obs)  # map waypoints: evenly spaced along the route

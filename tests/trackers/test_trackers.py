@@ -14,6 +14,7 @@ from hybridtrack.trackers import (
     STANLEY,
     Observation,
     PurePursuit,
+    PurePursuitGps,
     Stanley,
     StanleyGps,
     make_tracker,
@@ -176,7 +177,7 @@ def test_dt_keeps_the_filter_dynamics_at_another_call_rate():
 
 
 def test_a_gps_tracker_without_a_map_is_a_typed_error():
-    for cls in (StanleyGps, __import__("hybridtrack.trackers", fromlist=["PurePursuitGps"]).PurePursuitGps):
+    for cls in (StanleyGps, PurePursuitGps):
         with pytest.raises(HybridtrackError, match="needs an HDMap"):
             cls(CAR, None)
         with pytest.raises(HybridtrackError, match="got Scenario"):
