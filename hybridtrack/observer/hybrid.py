@@ -30,7 +30,7 @@ from dataclasses import dataclass, replace
 
 from hybridtrack.errors import HybridtrackError
 from hybridtrack.maps.hdmap import HDMap
-from hybridtrack.observer.preview import cached_preview
+from hybridtrack.observer.preview import TRACKERS, cached_preview
 from hybridtrack.observer.reliability import gps_reliable, lane_reliable
 from hybridtrack.trackers.base import Observation, SteeringCommand, require_map
 from hybridtrack.trackers.localization import DeadReckoning, gnss_pose
@@ -68,6 +68,86 @@ def select(gps_ok: bool, complex_road: bool, lanes_ok: bool) -> str:
     if complex_road:
         return "stanley-gps"
     return "pp-vision" if lanes_ok else "pp-gps"
+
+
+def choose(gps_ok: bool, dr_ok: bool, complex_road: bool, lanes_ok: bool, preview=None, station: float | None = None,
+           speed: float = 0.0, room_min: float = 0.1) -> tuple[str, str]:
+    """The tracker to hand control to, and why.
+
+    Table 3 (:func:`select`); a trusted dead-reckoned pose (``dr_ok``) stands in for GPS where
+    pp-vision has no reliable path; and with a ``preview`` (the foresight, read at ``station``),
+    a tracker predicted to leave its lane within the road covered in the preview's horizon at
+    ``speed`` gives way to the usable one predicted to keep its room (more than ``room_min``)
+    longest.
+
+    Examples
+    --------
+    >>> choose(gps_ok=True, dr_ok=False, complex_road=False, lanes_ok=False)
+    ('pp-gps', 'gps=1 map=0 lane=0')
+    >>> choose(False, True, False, False)[0]  # no GNSS, no vision path: dead reckoning stands in
+    'pp-gps'
+    """
+    why = f"gps={int(gps_ok)} map={int(complex_road)} lane={int(lanes_ok)}"
+    wanted = select(gps_ok, complex_road, lanes_ok)
+    if dr_ok and not lanes_ok:
+        wanted, why = select(True, complex_road, False), why + " dead-reckoning"
+    pv = preview
+    if pv is None or station is None:
+        return wanted, why
+    s = station
+    # how far each tracker is predicted to keep its room, against the road the car covers in the horizon
+    horizon = max(pv.p.min_ahead, speed * pv.p.horizon)
+    mine = pv.fail_distance(wanted, s, room_min)
+    if mine >= horizon:
+        return wanted, why
+    usable = [n for n in TRACKERS if (lanes_ok if n == "pp-vision" else gps_ok or dr_ok)]
+    best = max(usable, key=lambda n: (pv.fail_distance(n, s, room_min), pv.room_ahead(n, s)), default=wanted)
+    theirs = pv.fail_distance(best, s, room_min)
+    if theirs > mine:
+        return best, why + f" foresee: {wanted} leaves its lane in {mine:.0f} m, {best} in {theirs:.0f} m"
+    return wanted, why
+
+
+def agrees_with_map(lanes, t: float, speed: float, hdmap: HDMap, station: float | None, pose,
+                    tolerance: float) -> bool:
+    """Whether the vision path ``lanes.path`` (vehicle frame, taken at ``lanes.stamp`` and moved on
+    by ``speed`` to ``t``) and the map path (moved into the vehicle frame with the GNSS ``pose``;
+    at ``station`` where the car is matched) agree within ``tolerance`` [m] at AGREEMENT_AT
+    metres ahead. A wrong-lane path, a fit of a false blob, or a map that no longer matches the
+    road fail this; a path that does not reach that far agrees (nothing to compare)."""
+    path = lanes.path
+    moved = speed * max(t - lanes.stamp, 0.0) if lanes.stamp is not None else 0.0
+    x0, n = float(path[0, 0]), len(path)
+    step = (float(path[-1, 0]) - x0) / (n - 1)  # the lane pipeline's 31 points are evenly spaced in x
+    u = (AGREEMENT_AT + moved - x0) / step if step > 0.0 else -1.0
+    if not 0.0 <= u <= n - 1:
+        return True
+    k = min(int(u), n - 2)
+    a = u - k
+    y_vision = (1.0 - a) * float(path[k, 1]) + a * float(path[k + 1, 1])
+    i = hdmap.index(station + AGREEMENT_AT) if station is not None else hdmap.project(pose.x, pose.y).index
+    r = hdmap.route
+    dx, dy = float(r.x[i]) - pose.x, float(r.y[i]) - pose.y
+    c, sn = math.cos(pose.yaw), math.sin(pose.yaw)
+    ahead, left = c * dx + sn * dy, -sn * dx + c * dy
+    # the map path's lateral offset where the vision path is read (the route point is about AGREEMENT_AT ahead)
+    y_map = left + (AGREEMENT_AT - ahead) * math.tan(float(r.yaw[i]) - pose.yaw)
+    return abs(y_vision - y_map) <= tolerance
+
+
+def anticipate(steer: float, coming: SteeringCommand | None, wanted: str, hdmap: HDMap, station: float | None,
+               speed: float, seconds: float, gps_ok: bool) -> float:
+    """Blend in ``coming``, the command of the tracker the map will call for: where the complex
+    flag changes less than ``seconds`` ahead at ``speed`` (from ``station``, with GPS reliable),
+    its weight grows from 0 to 1 at the station of the change."""
+    horizon = max(speed, 0.0) * seconds
+    if station is None or not gps_ok or horizon <= 0.0:
+        return steer
+    d = hdmap.distance_to_complex_change(station, horizon)
+    if d is None or coming is None or coming.steer is None or coming.source == wanted:
+        return steer
+    a = 1.0 - d / horizon
+    return (1.0 - a) * steer + a * coming.steer
 
 
 class Hybrid:
@@ -124,7 +204,6 @@ class Hybrid:
         self._last: dict[str, SteeringCommand] = {}
         self._next_run = dict.fromkeys(self.trackers, -1e9)
         self._steer = steer
-        self._v = 0.0
         self._lane_bad_since: float | None = None
         self._good_lanes = None
         self.switches: list[dict] = []
@@ -160,7 +239,6 @@ class Hybrid:
         return self.trackers["pp-gps"].station
 
     def command(self, obs: Observation) -> SteeringCommand:
-        self._v = obs.speed
         gps_ok = gps_reliable(obs.gnss, obs.t)
         eq7 = lane_reliable(obs.lanes)
         fix = None  # the GNSS pose now, computed once for the checks that need it
@@ -171,7 +249,7 @@ class Hybrid:
             except HybridtrackError:
                 fix = None
         if eq7 and fix is not None and self.p.map_agreement > 0.0:
-            eq7 = self._agrees_with_map(obs, fix)
+            eq7 = agrees_with_map(obs.lanes, obs.t, obs.speed, self.hdmap, self.station, fix, self.p.map_agreement)
         dr_ok = False
         if self.dr is not None:
             self.dr.update(obs, gps_ok, eq7, fix)
@@ -179,7 +257,8 @@ class Hybrid:
         self._run_all(obs, gps_ok, eq7)
         lanes_ok = self._lanes_ok(obs, eq7)
         complex_road = self._road_is_complex()
-        wanted, why = self._choose(gps_ok, dr_ok, complex_road, lanes_ok)
+        wanted, why = choose(gps_ok, dr_ok, complex_road, lanes_ok, self.preview, self.station, obs.speed,
+                             self.p.room_min)
         if wanted != self.active and self.active is not None and obs.t - self._since < self.p.dwell:
             held = self._last.get(self.active)
             if held is not None and held.steer is not None:
@@ -200,7 +279,8 @@ class Hybrid:
             return SteeringCommand(None, source=wanted, reason=reason)
         steer = cmd.steer
         if self.p.anticipate > 0.0:
-            steer = self._anticipated(steer, wanted, gps_ok, complex_road, lanes_ok, obs.speed)
+            coming = self._last.get(select(gps_ok, not complex_road, lanes_ok))
+            steer = anticipate(steer, coming, wanted, self.hdmap, self.station, obs.speed, self.p.anticipate, gps_ok)
         if self._blend_from is not None:
             a = min((obs.t - self._blend_start) / self.p.blend_time, 1.0)
             steer = (1.0 - a) * self._blend_from + a * steer
@@ -208,74 +288,6 @@ class Hybrid:
                 self._blend_from = None
         self._steer = steer
         return SteeringCommand(steer, source=wanted, reason=why)
-
-    def _choose(self, gps_ok: bool, dr_ok: bool, complex_road: bool, lanes_ok: bool) -> tuple[str, str]:
-        """Table 3; a trusted dead-reckoned pose stands in for GPS where pp-vision has no reliable
-        path; and with ``foresee``, a tracker predicted to leave its lane ahead gives way to the
-        available one predicted to keep the most room."""
-        why = f"gps={int(gps_ok)} map={int(complex_road)} lane={int(lanes_ok)}"
-        wanted = select(gps_ok, complex_road, lanes_ok)
-        if dr_ok and not lanes_ok:
-            wanted, why = select(True, complex_road, False), why + " dead-reckoning"
-        s = self.station
-        pv = self.preview
-        if pv is None or s is None:
-            return wanted, why
-        # how far each tracker is predicted to keep its room, against the road the car covers in the horizon
-        horizon = max(pv.p.min_ahead, self._v * pv.p.horizon)
-        mine = pv.fail_distance(wanted, s, self.p.room_min)
-        if mine >= horizon:
-            return wanted, why
-        usable = [n for n in self.trackers if (lanes_ok if n == "pp-vision" else gps_ok or dr_ok)]
-        best = max(usable, key=lambda n: (pv.fail_distance(n, s, self.p.room_min), pv.room_ahead(n, s)),
-                   default=wanted)
-        theirs = pv.fail_distance(best, s, self.p.room_min)
-        if theirs > mine:
-            return best, why + f" foresee: {wanted} leaves its lane in {mine:.0f} m, {best} in {theirs:.0f} m"
-        return wanted, why
-
-    def _agrees_with_map(self, obs: Observation, pose) -> bool:
-        """The vision path and the map path (moved into the vehicle frame with the GNSS ``pose``)
-        agree within ``map_agreement`` at AGREEMENT_AT metres ahead (a wrong-lane path, a fit of a
-        false blob, or a map that no longer matches the road fail this)."""
-        lanes = obs.lanes
-        path = lanes.path
-        moved = obs.speed * max(obs.t - lanes.stamp, 0.0) if lanes.stamp is not None else 0.0
-        x0, n = float(path[0, 0]), len(path)
-        step = (float(path[-1, 0]) - x0) / (n - 1)  # the lane pipeline's 31 points are evenly spaced in x
-        u = (AGREEMENT_AT + moved - x0) / step if step > 0.0 else -1.0
-        if not 0.0 <= u <= n - 1:
-            return True  # the vision path does not reach that far: nothing to compare
-        k = min(int(u), n - 2)
-        a = u - k
-        y_vision = (1.0 - a) * float(path[k, 1]) + a * float(path[k + 1, 1])
-        hd = self.hdmap
-        s = self.station
-        i = hd.index(s + AGREEMENT_AT) if s is not None else hd.project(pose.x, pose.y).index
-        r = hd.route
-        dx, dy = float(r.x[i]) - pose.x, float(r.y[i]) - pose.y
-        c, sn = math.cos(pose.yaw), math.sin(pose.yaw)
-        ahead, left = c * dx + sn * dy, -sn * dx + c * dy
-        # the map path's lateral offset where the vision path is read (the route point is about AGREEMENT_AT ahead)
-        y_map = left + (AGREEMENT_AT - ahead) * math.tan(float(r.yaw[i]) - pose.yaw)
-        return abs(y_vision - y_map) <= self.p.map_agreement
-
-    def _anticipated(self, steer: float, wanted: str, gps_ok: bool, complex_road: bool, lanes_ok: bool,
-                     v: float) -> float:
-        """Blend in the tracker the map will call for: where the complex flag changes less than
-        ``anticipate`` seconds ahead, its weight grows from 0 to 1 at the station of the change."""
-        s = self.station
-        horizon = max(v, 0.0) * self.p.anticipate
-        if s is None or not gps_ok or horizon <= 0.0:
-            return steer
-        d = self.hdmap.distance_to_complex_change(s, horizon)
-        if d is None:
-            return steer
-        coming = self._last.get(select(gps_ok, not complex_road, lanes_ok))
-        if coming is None or coming.steer is None or coming.source == wanted:
-            return steer
-        a = 1.0 - d / horizon
-        return (1.0 - a) * steer + a * coming.steer
 
     def _lanes_ok(self, obs: Observation, ok: bool) -> bool:
         """Equation 7 (``ok``), with a short debounce while a vision path still exists: one outlier

@@ -90,12 +90,8 @@ class Preview:
         """[m] from station s to where ``name`` is first predicted to keep less room than
         ``room_min`` (0 if it already does there, inf if nowhere further on)."""
         table = self._next_bad.get((name, room_min))
-        if table is None:  # per grid station, computed once per threshold: a list, as it is read every cycle
-            bad = self.room[name] < room_min
-            nxt = np.full(self.n_grid + 1, np.inf)
-            for g in range(self.n_grid - 1, -1, -1):
-                nxt[g] = g if bad[g] else nxt[g + 1]
-            table = self._next_bad[(name, room_min)] = ((nxt[:-1] - np.arange(self.n_grid)) * self.p.grid).tolist()
+        if table is None:  # computed once per threshold
+            table = self._next_bad[(name, room_min)] = distances_to_bad(self.room[name], room_min, self.p.grid)
         g = min(max(int(s / self.p.grid), 0), self.n_grid - 1)
         return table[g]
 
@@ -281,6 +277,21 @@ class Preview:
             k = int(math.ceil(max(p.min_ahead, v * p.horizon) / p.grid))
             out[g] = room[g : g + k + 1].min()
         return out
+
+
+def distances_to_bad(room: np.ndarray, room_min: float, grid: float) -> list[float]:
+    """[m] from each grid station to the first one (itself included) where ``room`` is below
+    ``room_min``; inf where there is none further on. A list, as it is read every cycle.
+
+    >>> distances_to_bad(np.array([1.0, 1.0, 0.0, 1.0]), 0.1, 2.0)
+    [4.0, 2.0, 0.0, inf]
+    """
+    bad = room < room_min
+    n = len(room)
+    nxt = np.full(n + 1, np.inf)
+    for g in range(n - 1, -1, -1):
+        nxt[g] = g if bad[g] else nxt[g + 1]
+    return ((nxt[:-1] - np.arange(n)) * grid).tolist()
 
 
 def cached_preview(hdmap: HDMap, vehicle: VehicleParams, params: PreviewParams | None = None) -> Preview:

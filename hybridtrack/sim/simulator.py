@@ -191,9 +191,18 @@ class Simulator:
 
     def step(self) -> bool:
         """One vehicle tick (``SimConfig.dt``): the safety check, the sensors, the trackers due, the
-        record, the integration. False once the run has ended (then nothing more happens)."""
+        record, the integration. False once the run has ended (then nothing more happens). A tick
+        that raises (a driving tracker's crash) ends the run: it is not resumed half-done."""
         if self.ended:
             return False
+        try:
+            return self._tick()
+        except BaseException as exc:
+            self.ended, self.success, self.failed_at = True, False, self.s_hint
+            self.reason = f"the run raised {type(exc).__name__}: {exc}"
+            raise
+
+    def _tick(self) -> bool:
         tick, cfg = self.tick, self.cfg
         if tick >= self.n_max:
             self.success, self.failed_at = False, self.s_hint

@@ -43,6 +43,7 @@ def test_projection_is_the_nearest_route_sample_and_the_compiled_loop_is_the_pyt
 
     hd = load_scenario(name).hdmap
     r, rng = hd.route, np.random.default_rng(0)
+    table = np.column_stack([r.x, r.y, np.cos(r.yaw), np.sin(r.yaw), r.s, r.yaw])  # the kernel's input, by its doc
     for k in range(300):
         i = int(rng.integers(0, len(r.s)))
         off = rng.normal(0.0, 2.0)
@@ -54,7 +55,7 @@ def test_projection_is_the_nearest_route_sample_and_the_compiled_loop_is_the_pyt
             d2[np.abs(r.s - hint) > 8.0] = np.inf
         assert d2[p.index] <= d2.min() + 1e-6
         assert p.yaw == r.yaw[p.index]
-        assert tuple(p) == _project.py(hd._table, x, y, -1.0 if hint is None else hint, 8.0, 0.1)
+        assert tuple(p) == _project.py(table, x, y, -1.0 if hint is None else hint, 8.0, 0.1)
 
 
 @pytest.mark.parametrize(

@@ -9,8 +9,8 @@ import yaml
 
 from hybridtrack.errors import ObservationError, PathError
 from hybridtrack.maps.scenario import load_scenario
-from hybridtrack.observer.hybrid import IMPROVED, Hybrid
-from hybridtrack.observer.preview import Preview
+from hybridtrack.observer.hybrid import IMPROVED, Hybrid, agrees_with_map, choose
+from hybridtrack.observer.preview import Preview, distances_to_bad
 from hybridtrack.sensors.imu import ImuSample
 from hybridtrack.sensors.nmea import GnssFix
 from hybridtrack.trackers.base import Observation
@@ -60,12 +60,14 @@ def test_preview_foresees_stanley_oscillating_on_a_fast_straight_not_a_slow_one(
 def test_fail_distance_counts_to_the_first_station_below_the_threshold(tmp_path):
     sc = _road(tmp_path, "fd", _curve(300.0), 40)
     pv = Preview(sc.hdmap, V, trackers=("pp-gps",))
-    pv.room["pp-gps"][:] = 1.0
-    pv.room["pp-gps"][150] = 0.05
-    pv._next_bad.clear()
-    assert pv.fail_distance("pp-gps", 100.0, 0.1) == 50.0
-    assert pv.fail_distance("pp-gps", 150.0, 0.1) == 0.0
-    assert pv.fail_distance("pp-gps", 151.0, 0.1) == math.inf
+    room = np.ones(pv.n_grid)
+    room[150] = 0.05
+    table = distances_to_bad(room, 0.1, pv.p.grid)
+    assert (table[100], table[150], table[151]) == (50.0, 0.0, math.inf)
+    for g in (0, 37, pv.n_grid - 1):  # the preview reads its own rollout the same way
+        bad = [k for k in range(g, pv.n_grid) if pv.room["pp-gps"][k] < 0.1]
+        expected = (bad[0] - g) * pv.p.grid if bad else math.inf
+        assert pv.fail_distance("pp-gps", g * pv.p.grid, 0.1) == expected
 
 
 # --- dead reckoning on constructed observations ---
@@ -168,36 +170,34 @@ class _StubPreview:
         return 1.0 if self.d[name] == math.inf else 0.0
 
 
-def _hybrid(distances, s=50.0):
-    h = Hybrid(V, load_scenario("straight").hdmap, IMPROVED, "hybrid")
-    h.preview = _StubPreview(distances)
-    h.trackers["pp-gps"].client.s = s
-    h._v = 10.0
-    return h
+def _choose(distances, gps_ok, dr_ok, complex_road, lanes_ok):
+    return choose(gps_ok, dr_ok, complex_road, lanes_ok, _StubPreview(distances), station=50.0, speed=10.0)
 
 
 def test_the_table_choice_stands_while_it_is_predicted_to_hold():
-    h = _hybrid({"pp-vision": math.inf, "pp-gps": 5.0, "stanley-gps": math.inf})
-    assert h._choose(True, False, False, True)[0] == "pp-vision"
+    assert _choose({"pp-vision": math.inf, "pp-gps": 5.0, "stanley-gps": math.inf}, True, False, False, True)[0] \
+        == "pp-vision"
 
 
 def test_a_tracker_predicted_to_fail_gives_way_to_the_one_that_lasts_longest():
-    h = _hybrid({"pp-vision": 10.0, "pp-gps": 20.0, "stanley-gps": math.inf})
-    wanted, why = h._choose(True, False, False, True)
+    wanted, why = _choose({"pp-vision": 10.0, "pp-gps": 20.0, "stanley-gps": math.inf}, True, False, False, True)
     assert wanted == "stanley-gps" and "pp-vision leaves its lane in 10 m" in why
+    # within the horizon (25 m at 10 m/s) but the others fail sooner: the table's choice stands
+    assert _choose({"pp-vision": 10.0, "pp-gps": 5.0, "stanley-gps": 8.0}, True, False, False, True)[0] == "pp-vision"
+    assert choose(True, False, False, True, None, 50.0, 10.0)[0] == "pp-vision"  # no foresight: Table 3
 
 
 def test_without_gps_or_trusted_dead_reckoning_only_pp_vision_is_usable():
-    h = _hybrid({"pp-vision": 10.0, "pp-gps": math.inf, "stanley-gps": math.inf})
-    assert h._choose(False, False, False, True)[0] == "pp-vision"
-    assert h._choose(False, True, False, True)[0] in ("pp-gps", "stanley-gps")  # dead reckoning stands in
+    d = {"pp-vision": 10.0, "pp-gps": math.inf, "stanley-gps": math.inf}
+    assert _choose(d, False, False, False, True)[0] == "pp-vision"
+    assert _choose(d, False, True, False, True)[0] in ("pp-gps", "stanley-gps")  # dead reckoning stands in
 
 
 def test_dead_reckoning_stands_in_for_gps_where_the_vision_path_is_lost():
-    h = _hybrid({"pp-vision": math.inf, "pp-gps": math.inf, "stanley-gps": math.inf})
-    wanted, why = h._choose(False, True, False, False)
+    d = dict.fromkeys(("pp-vision", "pp-gps", "stanley-gps"), math.inf)
+    wanted, why = _choose(d, False, True, False, False)
     assert wanted == "pp-gps" and "dead-reckoning" in why
-    assert h._choose(False, True, True, False)[0] == "stanley-gps"  # complex road ahead
+    assert _choose(d, False, True, True, False)[0] == "stanley-gps"  # complex road ahead
 
 
 def test_a_bumpless_switch_keeps_a_gps_trackers_map_match_where_the_road_crosses_itself(tmp_path):
@@ -221,14 +221,14 @@ def test_a_bumpless_switch_keeps_a_gps_trackers_map_match_where_the_road_crosses
         return pp.command(obs)
 
     command(0.0, x - 2.0 * math.cos(yaw), y - 2.0 * math.sin(yaw))  # matched 2 m before
-    hyb._restart("pp-gps")  # the filter starts at the current steering, the map match goes on
+    pp.reset(0.0, pp.station)  # as the bumpless hand-over restarts it: the map match goes on
     cmd = command(0.25, x, y)
-    assert pp.client.s == pytest.approx(float(r.s[i]), abs=1.0)
+    assert pp.station == pytest.approx(float(r.s[i]), abs=1.0)
     assert cmd.steer is not None and math.isfinite(cmd.steer)
     pp.reset()  # a tracker reset from scratch matches the nearest branch: the one crossing
     with pytest.raises(PathError):
         command(0.5, x, y)
-    assert pp.client.s == pytest.approx(s2, abs=2.0)
+    assert pp.station == pytest.approx(s2, abs=2.0)
 
 
 def test_map_agreement_refuses_a_vision_path_that_points_elsewhere_than_the_map(tmp_path):
@@ -237,16 +237,16 @@ def test_map_agreement_refuses_a_vision_path_that_points_elsewhere_than_the_map(
     i = sc.hdmap.index(100.0)
     yaw = float(r.yaw[i])
     pose = SimpleNamespace(x=float(r.x[i]), y=float(r.y[i]), yaw=yaw)  # on the lane centre, along the road
-    hyb = Hybrid(V, sc.hdmap, IMPROVED, "hybrid")  # map_agreement 0.5 m, 10 m ahead
 
-    def agrees(offset, reach=30.0):
+    def agrees(offset, reach=30.0, station=None):  # hybrid's map_agreement: 0.5 m, 10 m ahead
         path = np.column_stack([np.linspace(3.0, reach, 31), np.full(31, offset)])
         lanes = SimpleNamespace(stamp=1.0, path=path, source="both", lane_reliability=1, offset_at_vehicle=offset)
-        return hyb._agrees_with_map(Observation(t=1.0, speed=10.0, gnss=None, imu=None, lanes=lanes), pose)
+        return agrees_with_map(lanes, 1.0, 10.0, sc.hdmap, station, pose, IMPROVED.map_agreement)
 
     assert agrees(0.0) and agrees(0.45) and agrees(-0.45)
     assert not agrees(0.6) and not agrees(-3.5)  # half a lane off, or the next lane's centre
     assert agrees(-3.5, reach=8.0)  # a path that ends before 10 m: nothing to compare
+    assert agrees(0.0, station=100.0) and not agrees(0.6, station=100.0)  # read at the matched station
 
 
 def test_dead_reckoning_without_a_fresh_imu_sample_is_a_typed_error_not_a_crash(tmp_path):

@@ -110,22 +110,24 @@ def test_hybrid_blends_in_the_tracker_the_map_announces_before_the_switch():
     import numpy as np
 
     from hybridtrack.maps.scenario import load_scenario
-    from hybridtrack.observer.hybrid import IMPROVED, Hybrid
+    from hybridtrack.observer.hybrid import IMPROVED, anticipate
     from hybridtrack.trackers.base import SteeringCommand
-    from hybridtrack.vehicle import IONIQ_ELECTRIC_2020 as CAR
 
-    sc = load_scenario("roundabout")
-    start = float(np.argmax(sc.hdmap._complex)) * 0.1  # where the complex flag comes on
-    assert sc.hdmap.distance_to_complex_change(start - 2.0, 4.0) == pytest.approx(2.0, abs=1e-9)
-    assert sc.hdmap.distance_to_complex_change(start - 5.0, 4.0) is None
-    h = Hybrid(CAR, sc.hdmap, IMPROVED, "hybrid")  # anticipates 0.5 s: 4 m at 8 m/s
-    h._last = {name: SteeringCommand(steer, source=name)
-               for name, steer in (("pp-vision", 0.1), ("pp-gps", 0.0), ("stanley-gps", 0.3))}
-    h.trackers["pp-gps"].client.s = start - 2.0
-    assert h._anticipated(0.1, "pp-vision", True, False, True, 8.0) == pytest.approx(0.2)  # halfway
-    assert h._anticipated(0.1, "pp-vision", False, False, True, 8.0) == 0.1  # no GPS: no map switch coming
-    h.trackers["pp-gps"].client.s = start - 5.0
-    assert h._anticipated(0.1, "pp-vision", True, False, True, 8.0) == 0.1  # still beyond the horizon
+    hd = load_scenario("roundabout").hdmap
+    stations = np.arange(0.0, hd.length, 0.1)
+    start = float(stations[np.argmax([hd.is_complex(s) for s in stations])])  # where the complex flag comes on
+    assert hd.distance_to_complex_change(start - 2.0, 4.0) == pytest.approx(2.0, abs=1e-6)
+    assert hd.distance_to_complex_change(start - 5.0, 4.0) is None
+    stanley = SteeringCommand(0.3, source="stanley-gps")  # what the map will call for
+
+    def blended(station, gps_ok=True, coming=stanley):  # hybrid anticipates 0.5 s: 4 m at 8 m/s
+        return anticipate(0.1, coming, "pp-vision", hd, station, 8.0, IMPROVED.anticipate, gps_ok)
+
+    assert blended(start - 2.0) == pytest.approx(0.2, abs=1e-6)  # halfway
+    assert blended(start - 2.0, gps_ok=False) == 0.1  # no GPS: no map switch coming
+    assert blended(start - 5.0) == 0.1  # still beyond the horizon
+    assert blended(start - 2.0, coming=SteeringCommand(None, source="stanley-gps")) == 0.1  # nothing to blend in
+    assert blended(None) == 0.1  # not matched on the map yet
 
 
 def test_hybrid_steers_pp_vision_on_the_last_reliable_path_while_gps_can_take_over():

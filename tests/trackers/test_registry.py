@@ -150,6 +150,15 @@ def test_a_driving_tracker_that_crashes_or_returns_no_command_is_a_plugin_error_
         simulate("straight", Crashes())
     with pytest.raises(PluginError, match="returned NoneType, not a SteeringCommand"):
         simulate("straight", ReturnsNothing())
+    from hybridtrack.sim import Simulator
+
+    sim = Simulator("straight", Crashes())
+    with pytest.raises(PluginError):
+        while sim.step():
+            pass
+    ticks = len(sim.result().t)
+    assert not sim.step() and len(sim.result().t) == ticks  # a crashed run is over, not resumed half-done
+    assert not sim.result().success and "raised PluginError" in sim.result().failure_reason
 
 
 def test_an_unknown_name_raised_in_a_worker_reaches_the_parent():
