@@ -9,6 +9,11 @@ class ScenarioError(HybridtrackError):
     """A scenario file is missing, unreadable or malformed (names the file and the key)."""
 
 
+class MapError(ScenarioError):
+    """A Lanelet2 map that does not load, or a route through it that cannot be built (names the
+    map file and the lanelet ids)."""
+
+
 class UnknownNameError(HybridtrackError):
     """An unknown scenario or tracker name; the message lists the valid ones."""
 

@@ -1,4 +1,4 @@
-"""``hybridtrack``: scenarios, sim, bench, roads, campaign, lanes (SPEC section 10)."""
+"""``hybridtrack``: scenarios, sim, bench, maps, roads, campaign, lanes (SPEC section 10)."""
 
 from __future__ import annotations
 
@@ -42,7 +42,11 @@ def scenarios() -> None:
 
 @app.command()
 def sim(
-    scenario: Annotated[str, typer.Argument(help="built-in scenario name or path of a scenario file")],
+    scenario: Annotated[str | None, typer.Argument(
+        help="built-in scenario name or path of a scenario file (or --map and --route)")] = None,
+    map_file: Annotated[Path | None, typer.Option(
+        "--map", help="a Lanelet2 map (OSM): drive a route through it")] = None,
+    route: Annotated[str | None, typer.Option(help="FROM_ID:TO_ID, the lanelets the route through --map joins")] = None,
     tracker: Annotated[str, typer.Option(help="tracker name (see `hybridtrack bench --help`)")] = "reference",
     seed: Annotated[int, typer.Option(help="seed of every noise source")] = 0,
     perception: Annotated[str, typer.Option(help="oracle | enet")] = "oracle",
@@ -54,6 +58,20 @@ def sim(
     from hybridtrack.runs.reference import run_one
 
     check_count("--seed", seed, 0)
+    if map_file is not None or route is not None:
+        from hybridtrack.maps.scenario import lanelet_scenario, parse_route
+
+        if scenario is not None or map_file is None or route is None:
+            raise HybridtrackError("give a scenario, or --map FILE.osm with --route FROM_ID:TO_ID, not both")
+
+        def bad(problem: str):
+            raise HybridtrackError(f"--route: {problem}")
+
+        scenario = lanelet_scenario(map_file, *parse_route(route, bad))
+        for note in scenario.notes:
+            err_console.print(f"[dim]map: {note}[/dim]")
+    elif scenario is None:
+        raise HybridtrackError("give a scenario (a built-in name or a file), or --map FILE.osm --route FROM_ID:TO_ID")
     record, _ = run_one(scenario, tracker, seed, perception, plot)
     console.print(runs_table([record]))
     if not record["success"]:
@@ -114,6 +132,36 @@ def bench(
     _write_json(json_path, result)
     if plots is not None:
         console.print(f"plots written to {plots}/")
+
+
+maps_app = typer.Typer(no_args_is_help=True, help="HD maps: export a scenario as a Lanelet2 map.")
+app.add_typer(maps_app, name="maps")
+
+
+@maps_app.command("export")
+def maps_export(
+    scenario: Annotated[str, typer.Argument(help="built-in scenario name or path of a scenario file")],
+    osm: Annotated[Path, typer.Option("--osm", help="write the Lanelet2 map (OSM XML) here")],
+) -> None:
+    """Write a scenario's HD map as a Lanelet2 map, and beside it a scenario file that drives its
+    route with the scenario's GNSS zones and start."""
+    import yaml
+
+    from hybridtrack.maps.lanelet import export_osm
+    from hybridtrack.maps.scenario import load_scenario
+
+    sc = load_scenario(scenario)
+    first, last = export_osm(sc, osm)
+    st = sc.start
+    data = {"name": f"{sc.name}-lanelet2", "description": f"{sc.name} exported as a Lanelet2 map",
+            "map": {"file": osm.name, "route": f"{first}:{last}"},
+            "gnss": [{"from": z.start, "to": z.end, "quality": z.quality, "hdop": z.hdop, "drift": z.drift,
+                      "freeze": z.freeze} for z in sc.gnss_zones],
+            "start": {"s": st.s, "lateral": st.lateral, "yaw_deg": float(np.degrees(st.yaw)),
+                      **({"kmh": st.speed * 3.6} if st.speed is not None else {})}}
+    companion = osm.with_suffix(".yaml")
+    companion.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
+    console.print(f"{osm}: route {first}:{last}; scenario file {companion}")
 
 
 roads_app = typer.Typer(no_args_is_help=True, help="Random roads in the scenario format: generate, profiles.")

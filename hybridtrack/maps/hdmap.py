@@ -79,8 +79,9 @@ class Boundary:
     s: np.ndarray  # (N,) [m] route station of each vertex
     marking: np.ndarray  # (N,) uint8, MARKING_CODES
     kind: str  # curb | lane | center
-    offset: float  # [m] lateral offset from the route
+    offset: float  # [m] lateral offset from the route (a map's lines: the median of their vertices')
     role: str = "lane"
+    side: int = 0  # +1 the ego lane's left line, -1 its right line, 0 another line
 
     def painted(self) -> np.ndarray:
         """Per vertex: is paint there (dash pattern and faint wear applied)?"""

@@ -59,6 +59,7 @@ class Scenario:
     gnss_zones: list[GnssZone]
     start: Start
     parts: list[tuple[str, float, float]] = field(default_factory=list)  # (name, start s, end s)
+    notes: list[str] = field(default_factory=list)  # what loading decided or dropped (a map's), for the user
 
     @property
     def utm_zone(self) -> int:
@@ -296,6 +297,8 @@ def _flatten_parts(chk: _Checker, data: dict) -> dict:
 
 def _build(data: dict, source: str) -> Scenario:
     chk = _Checker(source)
+    if "map" in data:
+        return _build_map(chk, data, source)
     if "parts" in data:
         chk.mapping(data, "", {"name", "origin", "parts"}, {"description", "start"})
         data = {**data, **_flatten_parts(chk, data)}
@@ -357,7 +360,9 @@ def _build(data: dict, source: str) -> Scenario:
                     marking[m] = MARKING_CODES[z["type"]]
             pts = np.column_stack([route.x[idx] - off * np.sin(route.yaw[idx]),
                                    route.y[idx] + off * np.cos(route.yaw[idx])])
-            boundaries.append(Boundary(points=pts, s=s[idx], marking=marking, kind=kind, offset=off, role=role))
+            side = 1 if abs(off - lay.width / 2) < 1e-6 else -1 if abs(off + lay.width / 2) < 1e-6 else 0
+            boundaries.append(Boundary(points=pts, s=s[idx], marking=marking, kind=kind, offset=off, role=role,
+                                       side=side))
 
     tags = {t: np.zeros(n, dtype=bool) for t in ROAD_TAGS}
     for i, z in enumerate(chk.zones(data, "tags", {"tag"}, {"tag"})):
@@ -379,6 +384,18 @@ def _build(data: dict, source: str) -> Scenario:
     for i, z in enumerate(chk.zones(data, "bank", {"deg"}, {"deg"})):
         bank[span(z)] = math.radians(chk.number(z, "deg", f"bank[{i}]", lo=-20.0, hi=20.0))
 
+    gnss = _gnss_zones(chk, data)
+    start = _start(chk, data, route.length)
+
+    hdmap = HDMap(route=route, boundaries=boundaries, corridor_left=corridor_left,
+                  corridor_right=corridor_right, lane_width=lane_width, tags=tags, speed_limit=speed_limit,
+                  utm_zone=zone, bank=bank)
+    desc = data.get("description", "")
+    return Scenario(name=name, description=str(desc), source=source, hdmap=hdmap, gnss_zones=gnss,
+                    start=start, parts=data.get("part_names", []))
+
+
+def _gnss_zones(chk: _Checker, data: dict) -> list[GnssZone]:
     gnss = []
     for i, z in enumerate(chk.zones(data, "gnss", {"quality", "hdop", "drift", "freeze"}, {"quality", "hdop"})):
         key = f"gnss[{i}]"
@@ -389,24 +406,90 @@ def _build(data: dict, source: str) -> Scenario:
             drift=chk.number(z, "drift", key, default=0.3, nonneg=True),
             freeze=bool(z.get("freeze", False)),
         ))
+    return gnss
 
+
+def _start(chk: _Checker, data: dict, length: float, default_s: float = 0.0) -> Start:
     st = data.get("start", {})
     chk.mapping(st, "start", set(), {"s", "lateral", "yaw_deg", "kmh"})
-    start = Start(
-        s=chk.number(st, "s", "start", default=0.0, nonneg=True, hi=route.length - 1.0),
+    if "kmh" in st:
+        chk.number(st, "kmh", "start", nonneg=True, hi=160.0)
+    return Start(
+        s=chk.number(st, "s", "start", default=default_s, nonneg=True, hi=length - 1.0),
         lateral=chk.number(st, "lateral", "start", default=0.0, lo=-3.0, hi=3.0),
         yaw=math.radians(chk.number(st, "yaw_deg", "start", default=0.0, lo=-45.0, hi=45.0)),
         speed=kmh_to_mps(st["kmh"]) if "kmh" in st else None,
     )
-    if "kmh" in st:
-        chk.number(st, "kmh", "start", nonneg=True, hi=160.0)
 
-    hdmap = HDMap(route=route, boundaries=boundaries, corridor_left=corridor_left,
-                  corridor_right=corridor_right, lane_width=lane_width, tags=tags, speed_limit=speed_limit,
-                  utm_zone=zone, bank=bank)
-    desc = data.get("description", "")
-    return Scenario(name=name, description=str(desc), source=source, hdmap=hdmap, gnss_zones=gnss,
-                    start=start, parts=data.get("part_names", []))
+
+MAP_KEYS = {"name", "description", "map", "gnss", "speed", "start"}
+MIN_START_WIDTH = 2.5  # [m] a route through a map starts where its lane is at least this wide (not in a taper)
+
+
+def _build_map(chk: _Checker, data: dict, source: str) -> Scenario:
+    """A route through a Lanelet2 map with our overlays by station (docs/maps.md)."""
+    chk.mapping(data, "", {"name", "map"}, MAP_KEYS)
+    spec = chk.mapping(data["map"], "map", {"file", "route"}, {"origin"})
+    file = spec["file"]
+    if not isinstance(file, str) or not file:
+        chk.fail("map.file", "must be the path of a Lanelet2 OSM file")
+    path = Path(file)
+    if not path.is_absolute() and Path(source).parent != Path("."):
+        path = Path(source).parent / path  # relative to the scenario file
+    start_id, goal_id = parse_route(spec["route"], lambda problem: chk.fail("map.route", problem))
+    origin = None
+    if "origin" in spec:
+        o = chk.mapping(spec["origin"], "map.origin", {"lat", "lon"}, set())
+        origin = (chk.number(o, "lat", "map.origin", lo=-80.0, hi=84.0), chk.number(o, "lon", "map.origin",
+                                                                                      lo=-180.0, hi=180.0))
+    name = data["name"]
+    if not isinstance(name, str) or not name:
+        chk.fail("name", "must be a non-empty string")
+    return lanelet_scenario(path, start_id, goal_id, origin, name=name, description=str(data.get("description", "")),
+                            source=source, overlays=data, chk=chk)
+
+
+def parse_route(route, fail) -> tuple[int, int]:
+    """``FROM_ID:TO_ID`` (or a list of two ids) as two lanelet ids; ``fail(problem)`` raises."""
+    parts = route.split(":") if isinstance(route, str) else route
+    if not isinstance(parts, list | tuple) or len(parts) != 2:
+        fail(f"must be FROM_ID:TO_ID (two lanelet ids), got {route!r}")
+    try:
+        ids = [int(p) for p in parts]
+    except (TypeError, ValueError):
+        fail(f"lanelet ids must be integers, got {route!r}")
+    return ids[0], ids[1]
+
+
+def lanelet_scenario(file: str | Path, start_id: int, goal_id: int, origin: tuple[float, float] | None = None, *,
+                     name: str | None = None, description: str = "", source: str | None = None,
+                     overlays: dict | None = None, chk: _Checker | None = None) -> Scenario:
+    """The route from lanelet ``start_id`` to ``goal_id`` through a Lanelet2 map as a scenario;
+    ``overlays``: the ``gnss``, ``speed`` and ``start`` keys of a scenario file, by station."""
+    from hybridtrack.maps.lanelet import load_lanelet_map, route_hdmap
+
+    m = load_lanelet_map(file, origin)
+    hd, notes = route_hdmap(m, m.route(start_id, goal_id))
+    source = source or str(file)
+    chk = chk or _Checker(source)
+    data = overlays or {}
+    speed = data.get("speed", [])
+    if not isinstance(speed, list):
+        chk.fail("speed", "must be a list of {from, kmh}: caps on the map's speed")
+    s = hd.route.s
+    for i, z in enumerate(sorted(speed, key=lambda z: z.get("from", 0) if isinstance(z, dict) else 0)):
+        key = f"speed[{i}]"
+        chk.mapping(z, key, {"from", "kmh"}, set())
+        a = chk.number(z, "from", key, nonneg=True)
+        cap = kmh_to_mps(chk.number(z, "kmh", key, positive=True, hi=160.0))
+        hd.speed_limit[s >= a] = np.minimum(hd.speed_limit[s >= a], cap)
+    wide = np.flatnonzero(hd.lane_width >= MIN_START_WIDTH)
+    first = float(s[wide[0]]) if len(wide) else 0.0
+    if first > 0.0 and "start" not in data:
+        notes.append(f"starts at s = {first:.1f} m, where the lane is {MIN_START_WIDTH} m wide")
+    start = _start(chk, data, hd.length, default_s=first)
+    return Scenario(name=name or f"{Path(file).stem}:{start_id}:{goal_id}", description=description, source=source,
+                    hdmap=hd, gnss_zones=_gnss_zones(chk, data), start=start, notes=m.notes + notes)
 
 
 def _selects(which: str, offset: float, kind: str, role: str, width: float) -> bool:
@@ -423,4 +506,5 @@ def _selects(which: str, offset: float, kind: str, role: str, width: float) -> b
     return role == which
 
 
-__all__ = ["SAMPLE_SPACING", "GnssZone", "Scenario", "Start", "builtin_names", "load_scenario"]
+__all__ = ["SAMPLE_SPACING", "GnssZone", "Scenario", "Start", "builtin_names", "build_scenario", "lanelet_scenario",
+           "load_scenario"]

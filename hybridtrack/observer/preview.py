@@ -169,7 +169,12 @@ class Preview:
         end = hd.length - RUNOUT
         s, cmd, t, next_cmd = 0.0, 0.0, 0.0, 0.0
 
+        anchored = [-1]
+
         def anchor(i: int, v: float) -> list[float]:
+            if i <= anchored[0]:  # anchored here last time (too slow to pass a sample in one step): move on
+                i = min(anchored[0] + 1, len(r.s) - 1)
+            anchored[0] = i
             d = math.atan(veh.wheelbase * float(r.kappa[i]))
             if name == "stanley-gps":
                 stanley.reset(d)

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hybridtrack.maps.scenario import load_scenario
+from hybridtrack.maps.scenario import Scenario, load_scenario
 from hybridtrack.metrics import summarize
 from hybridtrack.sim.result import SimResult
 from hybridtrack.sim.simulator import simulate
@@ -41,11 +41,16 @@ def _check_names(scenarios: list[str], trackers: list[str]) -> None:
         load_scenario(s)  # raises a clear error for an unknown name or a broken file
 
 
-def run_one(scenario: str, tracker: str, seed: int = 0, perception: str = "oracle",
+def run_one(scenario: str | Scenario, tracker: str, seed: int = 0, perception: str = "oracle",
             plot: str | Path | None = None) -> tuple[dict, SimResult]:
-    """One tracker on one scenario, with its reference run: (JSON record, SimResult)."""
-    _check_names([scenario], [tracker])
-    sc = load_scenario(scenario)
+    """One tracker on one scenario (a name, a file, or a Scenario), with its reference run:
+    (JSON record, SimResult)."""
+    if isinstance(scenario, Scenario):
+        _check_names([], [tracker])
+        sc = scenario
+    else:
+        _check_names([scenario], [tracker])
+        sc = load_scenario(scenario)
     shadows = [] if tracker == REFERENCE else [tracker]
     ref = simulate(sc, REFERENCE, seed, perception=perception, shadows=shadows)
     res = ref if tracker == REFERENCE else simulate(sc, tracker, seed, perception=perception)
@@ -119,10 +124,11 @@ def run_bench(scenarios: list[str], trackers: list[str], seed: int = 0, percepti
         out = Path(plots)
         out.mkdir(parents=True, exist_ok=True)
         for s in scenarios:
+            stem = Path(s).stem  # a built-in's name, or a scenario file's name without its folder
             runs = [results[(s, t)] for t in trackers if (s, t) in results]
             if runs:
-                plot_scenario_comparison(runs, refs[s], out / f"{s}.png")
+                plot_scenario_comparison(runs, refs[s], out / f"{stem}.png")
             for t in ("hybrid-paper", "hybrid"):
                 if (s, t) in results:
-                    plot_timeline(results[(s, t)], out / f"{s}_{t}_timeline.png")
+                    plot_timeline(results[(s, t)], out / f"{stem}_{t}_timeline.png")
     return [records[(s, t)] for s in scenarios for t in trackers]
