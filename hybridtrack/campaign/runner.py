@@ -14,6 +14,7 @@ from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 
+from hybridtrack.bags import recording
 from hybridtrack.campaign.failures import classify, clean, failure_fields, road_curves
 from hybridtrack.campaign.stats import REFERENCE, summarize_campaign
 from hybridtrack.errors import HybridtrackError, check_count
@@ -54,10 +55,11 @@ def _error_text(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {exc}{at}"
 
 
-def run_drive(file: str, trackers: list[str], seed: int, perception: str = "oracle", keep: bool = False) -> dict:
+def run_drive(file: str, trackers: list[str], seed: int, perception: str = "oracle", keep: bool = False,
+              record: str | None = None) -> dict:
     """One road with one noise seed: the reference (every other tracker in its shadow), then each
     tracker. Returns {"road", "records"} (and "results", the SimResults, with ``keep``), or
-    {"file", "broken"} when the file does not load."""
+    {"file", "broken"} when the file does not load. ``record``: a folder for one bag per drive."""
     try:
         sc = load_scenario(file)
     except HybridtrackError as exc:
@@ -66,14 +68,16 @@ def run_drive(file: str, trackers: list[str], seed: int, perception: str = "orac
         return {"file": file, "broken": _error_text(exc)}
     road = {"file": file, "scenario": sc.name, "length_m": sc.hdmap.length, "curves": road_curves(sc)}
     try:
-        ref = simulate(sc, REFERENCE, seed, perception=perception, shadows=[t for t in trackers if t != REFERENCE])
+        ref = simulate(sc, REFERENCE, seed, perception=perception, shadows=[t for t in trackers if t != REFERENCE],
+                       taps=recording(record, file, REFERENCE, seed))
     except Exception as exc:  # noqa: BLE001 - a crash inside a campaign is a record, never a lost run
         err = f"in the reference run: {_error_text(exc)}"
         return {"road": road, "records": [_error_record(sc.name, file, t, seed, err) for t in trackers]}
     records, results = [], {}
     for t in trackers:
         try:
-            res = ref if t == REFERENCE else simulate(sc, t, seed, perception=perception)
+            res = ref if t == REFERENCE else simulate(sc, t, seed, perception=perception,
+                                                      taps=recording(record, file, t, seed))
             rec = summarize(res, ref, ref.shadows.get(t))
             rec["file"] = file
             if not rec["success"]:
@@ -103,7 +107,7 @@ def check_counts(**counts: int) -> None:
 
 def run_campaign(files: list[str | Path], trackers: list[str] | None = None, seeds: list[int] | None = None,
                  workers: int | None = None, perception: str = "oracle",
-                 progress: Callable[[int, int, str], None] | None = None) -> dict:
+                 progress: Callable[[int, int, str], None] | None = None, record: str | Path | None = None) -> dict:
     """Every tracker on every (file, seed). Returns {"runs", "summary", "roads", "broken"}:
     ``runs`` in (file, seed, tracker) order, ``broken`` the files that did not load, by name."""
     trackers = list(trackers or BUILTINS)
@@ -123,7 +127,8 @@ def run_campaign(files: list[str | Path], trackers: list[str] | None = None, see
     workers = workers if workers is not None else min(2, os.cpu_count() or 1)
     check_counts(workers=workers)
     files = [str(f) for f in files]
-    tasks = [(f, trackers, s, perception) for f in files for s in seeds]
+    tasks = [(f, trackers, s, perception, False, None if record is None else str(record))
+             for f in files for s in seeds]
     total = len(tasks) * len(trackers)
     done = 0
     outputs: dict[int, dict] = {}
@@ -178,7 +183,7 @@ def _run_pool(tasks: list[tuple], workers: int, collect: Callable[[int, dict], N
                         if not alone:
                             failed.append(i)
                             continue
-                        f, _, s, _ = tasks[i]
+                        f, s = tasks[i][0], tasks[i][2]
                         err = f"the worker process died: {_error_text(exc)}"
                         out = {"road": {"file": f, "scenario": Path(f).stem, "length_m": None, "curves": []},
                                "records": [_error_record(Path(f).stem, f, t, s, err) for t in trackers]}

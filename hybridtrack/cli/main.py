@@ -52,6 +52,8 @@ def sim(
     perception: Annotated[str, typer.Option(help="oracle | enet")] = "oracle",
     json_path: Annotated[Path | None, typer.Option("--json", help="write the run's JSON object here")] = None,
     plot: Annotated[Path | None, typer.Option(help="write a PNG of the run here")] = None,
+    record: Annotated[Path | None, typer.Option(
+        help="write each drive as a ROS 2 bag (MCAP) into this folder (needs the bags extra)")] = None,
 ) -> None:
     """Run one tracker on one scenario in closed loop (and the reference driver it is judged against)."""
     from hybridtrack.cli.tables import runs_table
@@ -72,11 +74,13 @@ def sim(
             err_console.print(f"[dim]map: {note}[/dim]")
     elif scenario is None:
         raise HybridtrackError("give a scenario (a built-in name or a file), or --map FILE.osm --route FROM_ID:TO_ID")
-    record, _ = run_one(scenario, tracker, seed, perception, plot)
-    console.print(runs_table([record]))
-    if not record["success"]:
-        console.print(f"[red]failed:[/red] {record['failure_reason']}")
-    _write_json(json_path, record)
+    run, _ = run_one(scenario, tracker, seed, perception, plot, record)
+    console.print(runs_table([run]))
+    if not run["success"]:
+        console.print(f"[red]failed:[/red] {run['failure_reason']}")
+    if record is not None:
+        console.print(f"bag written under {record}/")
+    _write_json(json_path, run)
 
 
 @app.command()
@@ -90,6 +94,8 @@ def bench(
         "--json", help='write {"runs": [...]} here (and "comparison" when both hybrids run)')] = None,
     plots: Annotated[Path | None, typer.Option(help="write one PNG per scenario into this folder")] = None,
     workers: Annotated[int, typer.Option(help="processes (default: both cores)")] = 2,
+    record: Annotated[Path | None, typer.Option(
+        help="write each drive as a ROS 2 bag (MCAP) into this folder (needs the bags extra)")] = None,
 ) -> None:
     """The paper's benchmark: every tracker on every scenario, in the paper's table layout."""
     from hybridtrack.cli.tables import comfort_table, comparison_table, paper_table, seeds_table
@@ -113,7 +119,7 @@ def bench(
                            description=f"seed {seed + k}: {what}")
 
             plot_dir = plots if k == 0 else None  # pictures of the first seed
-            records += run_bench(scenarios_, trackers_, seed + k, perception, workers, plot_dir, progress)
+            records += run_bench(scenarios_, trackers_, seed + k, perception, workers, plot_dir, progress, record)
     if seeds == 1:
         title = (f"Tracking and stability, the paper's layout (seed {seed}, perception {perception}); "
                  "(x) = shadow-mode RMSE(steer) of a failed run")
@@ -132,6 +138,70 @@ def bench(
     _write_json(json_path, result)
     if plots is not None:
         console.print(f"plots written to {plots}/")
+
+
+@app.command()
+def replay(
+    log: Annotated[Path, typer.Argument(help="a ROS 2 bag (folder or .mcap), or a plain NMEA log")],
+    tracker: Annotated[list[str] | None, typer.Option(help="tracker (repeatable); default: the bag's driver and "
+                                                       "shadows")] = None,
+    scenario: Annotated[str | None, typer.Option(help="the scenario whose map the GPS trackers follow")] = None,
+    map_file: Annotated[Path | None, typer.Option("--map", help="or a Lanelet2 map ...")] = None,
+    route: Annotated[str | None, typer.Option(help="... and the route through it, FROM_ID:TO_ID")] = None,
+    perception: Annotated[str, typer.Option(help="oracle (label images) | enet")] = "oracle",
+    topic: Annotated[list[str] | None, typer.Option(
+        help="KEY=NAME: read a topic under another name (keys: nmea, imu, imu_rpy, labels, wheel, steering)")] = None,
+    json_path: Annotated[Path | None, typer.Option("--json", help="write the commands and decisions here")] = None,
+    plot: Annotated[Path | None, typer.Option(help="write a PNG here")] = None,
+) -> None:
+    """Run trackers and the observer open loop on a recorded drive (each tracker's RMSE(steer)
+    against the driven steering), or plot the GNSS reliability timeline of an NMEA log."""
+    import dataclasses
+
+    from hybridtrack.bags.messages import TOPICS
+
+    if log.is_file() and log.suffix not in (".mcap", ".db3"):  # a plain NMEA log
+        from hybridtrack.bags.nmea_log import reliability_timeline
+
+        timeline = reliability_timeline(log, plot)
+        console.print(f"{log}: {timeline['fixes']} fixes, {timeline['rejected']} lines rejected; GPS reliable "
+                      f"{100 * timeline['reliable_fraction']:.1f} % of fixes, {len(timeline['outages'])} outages "
+                      f"(longest {timeline['longest_outage_s']:.1f} s); qualities {timeline['qualities']}")
+        _write_json(json_path, timeline)
+        return
+    from hybridtrack.bags.replay import replay as run_replay
+    from hybridtrack.cli.tables import replay_table
+
+    topics = TOPICS
+    for item in topic or []:
+        key, _, name = item.partition("=")
+        if key not in {f.name for f in dataclasses.fields(TOPICS)} or not name:
+            raise HybridtrackError(f"--topic must be KEY=NAME with KEY one of "
+                                   f"{', '.join(f.name for f in dataclasses.fields(TOPICS))}, got {item!r}")
+        topics = dataclasses.replace(topics, **{key: name})
+    sc = scenario
+    if map_file is not None or route is not None:
+        from hybridtrack.maps.scenario import lanelet_scenario, parse_route
+
+        if map_file is None or route is None or scenario is not None:
+            raise HybridtrackError("give --scenario, or --map FILE.osm with --route FROM_ID:TO_ID")
+
+        def bad(problem: str):
+            raise HybridtrackError(f"--route: {problem}")
+
+        sc = lanelet_scenario(map_file, *parse_route(route, bad))
+    result = run_replay(log, tracker, sc, perception, topics)
+    console.print(replay_table(result))
+    for kind, n in result.counts.items():
+        if n:
+            console.print(f"[yellow]{kind}:[/yellow] {n}")
+    for name, err in result.errors.items():
+        console.print(f"[red]{name} raised:[/red] {err}")
+    _write_json(json_path, result.as_dict())
+    if plot is not None:
+        from hybridtrack.bags.plots import plot_replay
+
+        plot_replay(result, plot)
 
 
 maps_app = typer.Typer(no_args_is_help=True, help="HD maps: export a scenario as a Lanelet2 map.")
@@ -225,6 +295,8 @@ def campaign(
                          ] = None,
     report: Annotated[Path | None, typer.Option(help="write the plots (and the generated roads, in roads/) into this "
                                                 "folder; without it the roads go next to the --json file")] = None,
+    record: Annotated[Path | None, typer.Option(
+        help="write each drive as a ROS 2 bag (MCAP) into this folder (needs the bags extra)")] = None,
 ) -> None:
     """Robustness campaign: every tracker on every road (a folder of scenario files, or generated
     roads), success with Wilson intervals, the best-single-tracker bound, the failure causes."""
@@ -265,7 +337,7 @@ def campaign(
         try:
             result = run_campaign(files, trackers_, list(range(seeds)), workers, perception,
                                   lambda done, total, what: bar.update(task, completed=done, total=total,
-                                                                       description=what))
+                                                                       description=what), record)
         finally:
             if tmp is not None:
                 tmp.cleanup()

@@ -180,3 +180,17 @@ def campaign_tables(summary: dict, trackers: list[str]) -> list[Table]:
     for c in names:
         t3.add_row(c, *(str(causes.get(t, {}).get(c, 0)) for t in trackers))
     return [t1, t2, t3]
+
+
+def replay_table(result) -> Table:
+    """One row per replayed tracker: commands, cycles without one, RMSE(steer) against the driven steering."""
+    table = Table(title=f"replay of {escape(result.bag)} ({result.ticks} control instants"
+                  + (f", map of {escape(result.scenario)})" if result.scenario else ")"))
+    for col in ("tracker", "commands", "no command", "RMSE steer vs driven [deg]", "switches"):
+        table.add_column(col, justify="left" if col == "tracker" else "right")
+    for name, tr in result.traces.items():
+        steer = np.asarray(tr.steer, dtype=float)
+        rmse = result.rmse_steer_deg(name)
+        table.add_row(escape(name), str(int(np.isfinite(steer).sum())), str(int((~np.isfinite(steer)).sum())),
+                      "-" if rmse is None else f"{rmse:.3f}", str(len(result.switches.get(name, []))))
+    return table

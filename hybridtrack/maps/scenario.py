@@ -60,6 +60,7 @@ class Scenario:
     start: Start
     parts: list[tuple[str, float, float]] = field(default_factory=list)  # (name, start s, end s)
     notes: list[str] = field(default_factory=list)  # what loading decided or dropped (a map's), for the user
+    map_ref: dict | None = None  # a route through a Lanelet2 map: {"file", "route": [from, to], "origin"}
 
     @property
     def utm_zone(self) -> int:
@@ -489,7 +490,9 @@ def lanelet_scenario(file: str | Path, start_id: int, goal_id: int, origin: tupl
         notes.append(f"starts at s = {first:.1f} m, where the lane is {MIN_START_WIDTH} m wide")
     start = _start(chk, data, hd.length, default_s=first)
     return Scenario(name=name or f"{Path(file).stem}:{start_id}:{goal_id}", description=description, source=source,
-                    hdmap=hd, gnss_zones=_gnss_zones(chk, data), start=start, notes=m.notes + notes)
+                    hdmap=hd, gnss_zones=_gnss_zones(chk, data), start=start, notes=m.notes + notes,
+                    map_ref={"file": str(Path(file).resolve()), "route": [start_id, goal_id],
+                             "origin": list(origin) if origin else None})
 
 
 def _selects(which: str, offset: float, kind: str, role: str, width: float) -> bool:

@@ -207,6 +207,7 @@ class Hybrid:
         self._lane_bad_since: float | None = None
         self._good_lanes = None
         self.switches: list[dict] = []
+        self.signals: tuple[bool, bool, bool] | None = None
         if self.dr is not None:
             self.dr.reset()
 
@@ -259,6 +260,7 @@ class Hybrid:
         complex_road = self._road_is_complex()
         wanted, why = choose(gps_ok, dr_ok, complex_road, lanes_ok, self.preview, self.station, obs.speed,
                              self.p.room_min)
+        self.signals = (gps_ok, complex_road, lanes_ok)  # the three signals of Table 3, this cycle
         if wanted != self.active and self.active is not None and obs.t - self._since < self.p.dwell:
             held = self._last.get(self.active)
             if held is not None and held.steer is not None:

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hybridtrack.bags import recording
 from hybridtrack.maps.scenario import Scenario, load_scenario
 from hybridtrack.metrics import summarize
 from hybridtrack.sim.result import SimResult
@@ -42,9 +43,9 @@ def _check_names(scenarios: list[str], trackers: list[str]) -> None:
 
 
 def run_one(scenario: str | Scenario, tracker: str, seed: int = 0, perception: str = "oracle",
-            plot: str | Path | None = None) -> tuple[dict, SimResult]:
+            plot: str | Path | None = None, record: str | Path | None = None) -> tuple[dict, SimResult]:
     """One tracker on one scenario (a name, a file, or a Scenario), with its reference run:
-    (JSON record, SimResult)."""
+    (JSON record, SimResult). ``record``: a folder to write the tracker's drive into as a bag."""
     if isinstance(scenario, Scenario):
         _check_names([], [tracker])
         sc = scenario
@@ -52,8 +53,10 @@ def run_one(scenario: str | Scenario, tracker: str, seed: int = 0, perception: s
         _check_names([scenario], [tracker])
         sc = load_scenario(scenario)
     shadows = [] if tracker == REFERENCE else [tracker]
-    ref = simulate(sc, REFERENCE, seed, perception=perception, shadows=shadows)
-    res = ref if tracker == REFERENCE else simulate(sc, tracker, seed, perception=perception)
+    taps = recording(record, sc.name, tracker, seed)
+    ref = simulate(sc, REFERENCE, seed, perception=perception, shadows=shadows,
+                   taps=taps if tracker == REFERENCE else None)
+    res = ref if tracker == REFERENCE else simulate(sc, tracker, seed, perception=perception, taps=taps)
     record = summarize(res, ref, ref.shadows.get(tracker))
     if plot is not None:
         from hybridtrack.sim.plots import plot_run
@@ -65,25 +68,28 @@ def run_one(scenario: str | Scenario, tracker: str, seed: int = 0, perception: s
 # --- the bench: two phases over a process pool ---
 
 def _reference_task(args) -> tuple[str, dict, dict, ReferenceSteer, SimResult | None]:
-    scenario, trackers, seed, perception, keep = args
+    scenario, trackers, seed, perception, keep, record = args
     sc = load_scenario(scenario)
     shadows = [t for t in trackers if t != REFERENCE]
-    ref = simulate(sc, REFERENCE, seed, perception=perception, shadows=shadows)
+    taps = recording(record, scenario, REFERENCE, seed) if REFERENCE in trackers else None
+    ref = simulate(sc, REFERENCE, seed, perception=perception, shadows=shadows, taps=taps)
     shadow_vals = {t: ref.shadows[t] for t in shadows}
     return scenario, summarize(ref, ref), shadow_vals, ReferenceSteer(ref.s, ref.steer_cmd), (ref if keep else None)
 
 
 def _tracker_task(args) -> tuple[str, str, dict, SimResult | None]:
-    scenario, tracker, seed, perception, ref_steer, shadow, keep = args
+    scenario, tracker, seed, perception, ref_steer, shadow, keep, record = args
     sc = load_scenario(scenario)
-    res = simulate(sc, tracker, seed, perception=perception)
+    res = simulate(sc, tracker, seed, perception=perception, taps=recording(record, scenario, tracker, seed))
     return scenario, tracker, summarize(res, ref_steer, shadow), (res if keep else None)
 
 
 def run_bench(scenarios: list[str], trackers: list[str], seed: int = 0, perception: str = "oracle",
               workers: int | None = None, plots: str | Path | None = None,
-              progress: Callable[[int, int, str], None] | None = None) -> list[dict]:
-    """Every tracker on every scenario; returns the JSON records in (scenario, tracker) order."""
+              progress: Callable[[int, int, str], None] | None = None,
+              record: str | Path | None = None) -> list[dict]:
+    """Every tracker on every scenario; returns the JSON records in (scenario, tracker) order.
+    ``record``: a folder to write every tracker's drive into, one bag each."""
     _check_names(scenarios, trackers)
     workers = workers or min(2, os.cpu_count() or 1)
     total = len(scenarios) * len(trackers) + (0 if REFERENCE in trackers else len(scenarios))
@@ -96,7 +102,7 @@ def run_bench(scenarios: list[str], trackers: list[str], seed: int = 0, percepti
     pool = ProcessPoolExecutor(max_workers=workers) if workers > 1 else None
     mapper = pool.map if pool else map
     try:
-        ref_tasks = [(s, trackers, seed, perception, keep and REFERENCE in trackers) for s in scenarios]
+        ref_tasks = [(s, trackers, seed, perception, keep and REFERENCE in trackers, record) for s in scenarios]
         for scenario, rec, sh, ref, res in mapper(_reference_task, ref_tasks):
             refs[scenario], shadows[scenario] = ref, sh
             if REFERENCE in trackers:
@@ -106,7 +112,7 @@ def run_bench(scenarios: list[str], trackers: list[str], seed: int = 0, percepti
             done += 1
             if progress:
                 progress(done, total, f"{scenario} / {REFERENCE}")
-        tasks = [(s, t, seed, perception, refs[s], shadows[s].get(t), keep)
+        tasks = [(s, t, seed, perception, refs[s], shadows[s].get(t), keep, record)
                  for s in scenarios for t in trackers if t != REFERENCE]
         for scenario, tracker, rec, res in mapper(_tracker_task, tasks):
             records[(scenario, tracker)] = rec

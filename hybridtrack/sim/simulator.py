@@ -63,11 +63,11 @@ def _seeded(seed: int, n: int) -> list[np.random.Generator]:
 def simulate(scenario: Scenario | str, tracker: str | Tracker, seed: int = 0, *,
              perception: str = "oracle", shadows: list[str] | None = None,
              vehicle: VehicleParams = IONIQ_ELECTRIC_2020, config: SimConfig | None = None,
-             lane_pipeline=None) -> SimResult:
+             lane_pipeline=None, taps: list | None = None) -> SimResult:
     """Run one closed-loop drive of ``tracker`` on ``scenario`` and return its SimResult
     (``Simulator(...).run()``; the arguments are the Simulator's)."""
     return Simulator(scenario, tracker, seed, perception=perception, shadows=shadows, vehicle=vehicle,
-                     config=config, lane_pipeline=lane_pipeline).run()
+                     config=config, lane_pipeline=lane_pipeline, taps=taps).run()
 
 
 class Recorder:
@@ -113,7 +113,8 @@ class Simulator:
 
     def __init__(self, scenario: Scenario | str, tracker: str | Tracker, seed: int = 0, *,
                  perception: str = "oracle", shadows: list[str] | None = None,
-                 vehicle: VehicleParams = IONIQ_ELECTRIC_2020, config: SimConfig | None = None, lane_pipeline=None):
+                 vehicle: VehicleParams = IONIQ_ELECTRIC_2020, config: SimConfig | None = None, lane_pipeline=None,
+                 taps: list | None = None):
         cfg = self.cfg = config or SimConfig()
         sc = self.scenario = load_scenario(scenario) if isinstance(scenario, str) else scenario
         check_perception(perception)  # before anything is built, with or without a camera
@@ -183,6 +184,9 @@ class Simulator:
         self.active = 0
         self.tick = 0
         self.ended = False
+        self.taps = list(taps or [])  # listeners to every message and command (a bag recorder): Tap below
+        for tap in self.taps:
+            tap.start(self)
 
     def run(self) -> SimResult:
         while self.step():
@@ -207,7 +211,7 @@ class Simulator:
         if tick >= self.n_max:
             self.success, self.failed_at = False, self.s_hint
             self.reason = f"time limit of {cfg.max_time:.0f} s reached"
-            self.ended = True
+            self._end()
             return False
         t = tick * cfg.dt
         hdmap, safe = self.hdmap, self.safe
@@ -237,8 +241,13 @@ class Simulator:
                                              self.accel, cfg.dt, a_lat=G * math.sin(bank))
             self.tick = tick + 1
             return True
-        self.ended = True
+        self._end()
         return False
+
+    def _end(self) -> None:
+        self.ended = True
+        for tap in self.taps:
+            tap.finish(self)
 
     def _sense(self, tick: int, t: float, state, proj) -> None:
         """Measure now, deliver after the latency."""
@@ -256,6 +265,9 @@ class Simulator:
             # the frame is processed now, while its image is hot in the cache, and its result delivered
             # after the latency: the same results in the same order as processing it on arrival
             frame = self.oracle.render(t, state.x, state.y, state.yaw, proj.s, proj.lateral)
+            if self.taps and not frame.dropped:
+                for tap in self.taps:
+                    tap.frame(t + cfg.camera_latency, frame)
             if frame.dropped:
                 measured = None
             else:
@@ -268,8 +280,12 @@ class Simulator:
             _, _, kind, payload = heapq.heappop(queue)
             if kind == "imu":
                 self.latest_imu = payload
+                for tap in self.taps:
+                    tap.imu(t, payload)
             elif kind == "gnss":
                 for line in payload:
+                    for tap in self.taps:
+                        tap.nmea(t, line)
                     rejected = reader.rejected
                     fix = reader.feed(line)
                     if reader.rejected > rejected:
@@ -292,6 +308,7 @@ class Simulator:
         wheel = max(state.v + float(self.rng_wheel.normal(0.0, cfg.wheel_speed_sigma)), 0.0)
         obs = blind = None
         steer_cmd, safe = self.steer_cmd, self.safe
+        ran = {} if self.taps else None  # label -> command, for the taps
         for trk in self.everyone:
             if tick % self.ctrl_every[id(trk)]:
                 continue
@@ -304,17 +321,19 @@ class Simulator:
             t0 = time.perf_counter_ns()
             if trk is driver:
                 try:
-                    cmd = _safe_command(trk, o)
+                    cmd = safe_command(trk, o)
                 except Exception as exc:  # a bug in the tracker, not bad input: the run cannot go on
                     raise PluginError(f"tracker {label[id(trk)]!r} raised {type(exc).__name__}: {exc} "
                                       f"at t = {t:.2f} s") from exc
             else:  # a shadow that crashes must not end the run it watches: no command, the error kept
                 try:
-                    cmd = _safe_command(trk, o)
+                    cmd = safe_command(trk, o)
                 except Exception as exc:  # noqa: BLE001
                     self.shadow_errors.setdefault(label[id(trk)], f"{type(exc).__name__}: {exc}")
                     cmd = SteeringCommand(None, source=trk.name, reason="crashed")
             elapsed = (time.perf_counter_ns() - t0) / 1e3
+            if ran is not None:
+                ran[label[id(trk)]] = cmd
             if trk is driver:
                 self.control_t.append(t)
                 self.control_us.append(elapsed)
@@ -341,6 +360,8 @@ class Simulator:
         else:
             self.accel = self.speed_ctl.accel(proj.s, wheel)
         self.steer_cmd, self.safe = steer_cmd, safe
+        for tap in self.taps:
+            tap.control(t, wheel, state, ran)
 
     def result(self) -> SimResult:
         """The run so far as a SimResult (complete once ``step`` has returned False)."""
@@ -364,7 +385,7 @@ class Simulator:
         )
 
 
-def _safe_command(trk: Tracker, obs: Observation) -> SteeringCommand:
+def safe_command(trk: Tracker, obs: Observation) -> SteeringCommand:
     """A tracker fault inside the loop becomes "no command", never a NaN or an exception."""
     try:
         cmd = trk.command(obs)

@@ -1,0 +1,21 @@
+"""ROS 2 bags (MCAP storage): a simulated drive recorded (recorder.py), a recorded drive replayed
+through the trackers and the observer (replay.py); topics and types in messages.py and
+docs/recording.md. Needs the ``bags`` extra (rosbags)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+
+def recording(record: str | Path | None, scenario: str, tracker: str, seed: int) -> list | None:
+    """The taps that record one drive as a ROS 2 bag under ``record`` (one bag folder per run,
+    named after the scenario, the tracker and the seed), or None."""
+    if record is None:
+        return None
+    from hybridtrack.bags.recorder import BagRecorder
+
+    def safe(text: str) -> str:
+        return "".join(c if c.isalnum() or c in "-_." else "-" for c in text)
+
+    name = f"{safe(Path(str(scenario)).stem)}_{safe(tracker)}_seed{seed}"
+    return [BagRecorder(Path(record) / name)]

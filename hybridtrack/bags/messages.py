@@ -1,0 +1,159 @@
+"""The bag's topics, message types and frames (docs/recording.md), on rosbags' ROS 2 Humble types.
+
+Standard messages wherever one exists; two of our own (``hybridtrack_msgs``) for a tracker's
+command and the observer's choice, and ``nmea_msgs/msg/Sentence`` (the ROS NMEA driver's) for the
+receiver's sentences. Their definitions travel inside every MCAP file, so any reader decodes them.
+"""
+
+from __future__ import annotations
+
+import struct
+from dataclasses import dataclass
+
+SENTENCE = "nmea_msgs/msg/Sentence"
+COMMAND = "hybridtrack_msgs/msg/SteeringCommand"
+CHOICE = "hybridtrack_msgs/msg/ObserverChoice"
+OUR_TYPES = {
+    SENTENCE: "std_msgs/Header header\nstring sentence\n",
+    COMMAND: "std_msgs/Header header\nstring tracker\nstring source\nbool ok\nfloat64 steer\nstring reason\n",
+    CHOICE: "std_msgs/Header header\nstring active\nbool gps_reliable\nbool complex_road\nbool lane_reliable\n",
+}
+
+
+@dataclass(frozen=True)
+class Topics:
+    """Topic names; a recorded drive of another stack names its own (``replay --topic``)."""
+
+    nmea: str = "/gnss/nmea"
+    fix: str = "/gnss/fix"
+    imu: str = "/imu/data"
+    imu_rpy: str = "/imu/rpy"
+    labels: str = "/camera/lane_labels/compressed"
+    wheel: str = "/vehicle/wheel_speed"
+    steering: str = "/vehicle/steering_cmd"
+    commands: str = "/hybridtrack/commands"
+    choice: str = "/hybridtrack/observer"
+    vision_path: str = "/hybridtrack/vision_path"
+    gps_path: str = "/hybridtrack/gps_path"
+    map: str = "/map/lanes"
+    tf: str = "/tf"
+    truth: str = "/truth/pose"
+    run: str = "/hybridtrack/run"
+
+
+TOPICS = Topics()
+MAP_FRAME, BASE_FRAME, CAMERA_FRAME = "map", "base_link", "camera"
+
+
+def typestore():
+    """rosbags' ROS 2 Humble type store with our three types registered."""
+    try:
+        from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+    except ImportError as exc:
+        from hybridtrack.errors import HybridtrackError
+
+        raise HybridtrackError("ROS 2 bags need the rosbags package: pip install 'hybridtrack[bags]'") from exc
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    for name, text in OUR_TYPES.items():
+        store.register(get_types_from_msg(text, name))
+    return store
+
+
+def stamp(store, t: float):
+    """A builtin_interfaces/Time of t seconds (rounded to the nanosecond)."""
+    ns = round(t * 1e9)
+    return store.types["builtin_interfaces/msg/Time"](sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def header(store, t: float, frame: str):
+    return store.types["std_msgs/msg/Header"](stamp=stamp(store, t), frame_id=frame)
+
+
+def seconds(time_msg) -> float:
+    return time_msg.sec + time_msg.nanosec * 1e-9
+
+
+_NUMPY = {"float64": "f8", "float32": "f4", "int8": "i1", "uint8": "u1", "int16": "i2", "uint16": "u2",
+          "int32": "i4", "uint32": "u4", "int64": "i8", "uint64": "u8", "octet": "u1", "char": "u1", "byte": "u1"}
+
+
+def new(store, typename: str, **given):
+    """A message of ``typename`` with the fields given and every other at its zero value."""
+    makers = _DEFAULTS.get((id(store), typename))
+    if makers is None:
+        makers = _DEFAULTS[(id(store), typename)] = _defaults(store, typename)
+    return store.types[typename](**{name: given[name] if name in given else make() for name, make in makers})
+
+
+_DEFAULTS: dict = {}
+
+
+def _defaults(store, typename: str) -> list:
+    """Per field of the type: (name, a callable that makes its zero value)."""
+    import numpy as np
+
+    out = []
+    for name, (kind, spec) in store.fielddefs[typename][1]:
+        if kind.name == "NAME":
+            out.append((name, lambda sub=spec: new(store, sub)))
+        elif kind.name == "BASE":
+            value = "" if spec[0] == "string" else False if spec[0] == "bool" else 0
+            out.append((name, lambda value=value: value))
+        else:  # an array or a sequence
+            (sub_kind, sub), size = spec
+            n = size if kind.name == "ARRAY" else 0
+            if sub_kind.name == "BASE" and sub[0] in _NUMPY:
+                out.append((name, lambda n=n, dtype=_NUMPY[sub[0]]: np.zeros(n, dtype=dtype)))
+            else:
+                out.append((name, lambda n=n, sub=sub: [new(store, sub) for _ in range(n)]))
+    return out
+
+
+class Cdr:
+    """A little-endian CDR writer for the messages written every tick (the vehicle bus, the IMU,
+    the trackers' commands): rosbags' generic serializer costs ~40 us a message, this ~3 us, with
+    the same bytes (tests/bags). Fields are appended in their definition's order."""
+
+    __slots__ = ("buf",)
+
+    def __init__(self):
+        self.buf = bytearray(b"\x00\x01\x00\x00")  # CDR little-endian encapsulation
+
+    def _align(self, n: int) -> None:
+        pad = (-(len(self.buf) - 4)) % n
+        if pad:
+            self.buf += b"\x00" * pad
+
+    def header(self, t: float, frame: str) -> Cdr:
+        ns = round(t * 1e9)
+        self._align(4)
+        self.buf += _STRUCT_II.pack(ns // 1_000_000_000, ns % 1_000_000_000)
+        return self.string(frame)
+
+    def string(self, text: str) -> Cdr:
+        data = text.encode() + b"\x00"
+        self._align(4)
+        self.buf += _STRUCT_I.pack(len(data)) + data
+        return self
+
+    def count(self, n: int) -> Cdr:  # a sequence's length
+        self._align(4)
+        self.buf += _STRUCT_I.pack(n)
+        return self
+
+    def boolean(self, value: bool) -> Cdr:
+        self.buf += b"\x01" if value else b"\x00"
+        return self
+
+    def floats(self, *values: float) -> Cdr:
+        self._align(8)
+        self.buf += struct.pack(f"<{len(values)}d", *values)
+        return self
+
+    def bytes(self) -> bytes:
+        return bytes(self.buf)
+
+
+_STRUCT_II = struct.Struct("<iI")
+_STRUCT_I = struct.Struct("<I")
+

@@ -1,0 +1,216 @@
+"""A ROS 2 bag (MCAP storage) of one simulated drive: a tap on the Simulator (docs/recording.md)."""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from hybridtrack.bags.messages import (
+    BASE_FRAME,
+    CAMERA_FRAME,
+    CHOICE,
+    COMMAND,
+    MAP_FRAME,
+    SENTENCE,
+    TOPICS,
+    Cdr,
+    Topics,
+    header,
+    new,
+    typestore,
+)
+from hybridtrack.errors import HybridtrackError
+from hybridtrack.sensors.camera import CameraModel
+from hybridtrack.sensors.nmea import NmeaReader
+
+# lossless PNG of a label image: run-length coding, no row filter (1.4 ms a frame against 5 ms with the defaults)
+PNG = [cv2.IMWRITE_PNG_COMPRESSION, 1, cv2.IMWRITE_PNG_STRATEGY, cv2.IMWRITE_PNG_STRATEGY_RLE,
+       cv2.IMWRITE_PNG_FILTER, cv2.IMWRITE_PNG_FILTER_NONE]
+POSE_EVERY = 0.05  # [s] truth and tf: 20 Hz
+GPS_PATH_EVERY = 0.5  # [s] the map's path ahead: 2 Hz
+VISION_PATH_EVERY = 0.1  # [s] the lane pipeline's path: at most 10 Hz (every frame's is in the label images)
+MARKING_COLOURS = {0: (0.5, 0.5, 0.5, 0.4), 1: (1.0, 1.0, 1.0, 1.0), 2: (1.0, 1.0, 1.0, 0.7), 3: (0.8, 0.8, 0.6, 0.5)}
+
+
+def run_meta(sim) -> dict:
+    """What replay needs to rebuild the run: the scenario (its name, file or map route), the seed,
+    the trackers, the clock."""
+    sc = sim.scenario
+    ref = sc.map_ref or ({"builtin": sc.name} if sc.source.endswith("(built-in)") else {"file": sc.source})
+    return {"recorder": "hybridtrack sim", "scenario": sc.name, "scenario_ref": ref, "seed": sim.seed,
+            "tracker": sim.label[id(sim.driver)], "shadows": [sim.label[id(t)] for t in sim.shadow_trackers],
+            "perception": sim.perception, "dt": sim.cfg.dt, "utm_zone": sc.utm_zone,
+            "map_origin_utm": [float(sc.hdmap.route.x[0]), float(sc.hdmap.route.y[0])]}
+
+
+class BagRecorder:
+    """Writes every message a drive produces into the bag folder ``path`` (replaced if it exists)."""
+
+    def __init__(self, path: str | Path, topics: Topics = TOPICS):
+        self.path, self.topics = Path(path), topics
+        self.store = typestore()
+        self.writer = None
+        self.count = 0
+
+    # --- the Simulator's tap ---
+    def start(self, sim) -> None:
+        from rosbags.rosbag2 import StoragePlugin, Writer
+
+        if self.path.exists():
+            shutil.rmtree(self.path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
+        self.writer.open()
+        tp = self.topics
+        kinds = {tp.nmea: SENTENCE, tp.fix: "sensor_msgs/msg/NavSatFix", tp.imu: "sensor_msgs/msg/Imu",
+                 tp.imu_rpy: "geometry_msgs/msg/Vector3Stamped", tp.labels: "sensor_msgs/msg/CompressedImage",
+                 tp.wheel: "geometry_msgs/msg/TwistStamped", tp.steering: COMMAND, tp.commands: COMMAND,
+                 tp.choice: CHOICE, tp.vision_path: "nav_msgs/msg/Path", tp.gps_path: "nav_msgs/msg/Path",
+                 tp.map: "visualization_msgs/msg/MarkerArray", tp.tf: "tf2_msgs/msg/TFMessage",
+                 tp.truth: "geometry_msgs/msg/PoseStamped", tp.run: "std_msgs/msg/String"}
+        if not sim.use_camera:  # no camera in this run: no image topics, so replay names what it lacks
+            del kinds[tp.labels], kinds[tp.vision_path]
+        self.conn = {topic: self.writer.add_connection(topic, kind, typestore=self.store)
+                     for topic, kind in kinds.items()}
+        self.sim = sim
+        self.origin = (float(sim.hdmap.route.x[0]), float(sim.hdmap.route.y[0]))  # the map frame's (0, 0) in UTM
+        self.camera = CameraModel.from_vehicle(sim.vehicle)
+        self.reader = NmeaReader()
+        self.pool = ThreadPoolExecutor(1)  # PNG encoding releases the GIL: it runs beside the simulation
+        self.frames: list = []  # (arrival, exposure, future) in arrival order
+        self.last_lanes = None
+        self.next_pose = self.next_gps_path = self.next_vision = 0.0
+        self.last_steer = math.nan
+        self._write(tp.run, 0.0, new(self.store, "std_msgs/msg/String", data=json.dumps(run_meta(sim))))
+        self._write(tp.map, 0.0, self._map_markers(sim.hdmap))
+
+    def frame(self, arrival: float, frame) -> None:
+
+        if frame.labels is None:  # an RGB frame (perception enet): its labels come from the network on replay
+            return
+        image = frame.labels.copy()  # the simulator draws the next frame into the same buffer
+        self.frames.append((arrival, frame.stamp, self.pool.submit(cv2.imencode, ".png", image, PNG)))
+
+    def imu(self, t: float, sample) -> None:
+        yaw, zeros = sample.yaw, (0.0,) * 9
+        self._raw(self.topics.imu, t, Cdr().header(sample.stamp, BASE_FRAME)
+                  .floats(0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)).floats(*zeros)
+                  .floats(0.0, 0.0, sample.yaw_rate).floats(*zeros).floats(0.0, 0.0, 0.0).floats(*zeros))
+        self._raw(self.topics.imu_rpy, t, Cdr().header(sample.stamp, BASE_FRAME).floats(0.0, 0.0, yaw))
+
+    def nmea(self, t: float, line: str) -> None:
+        st = self.store
+        self._write(self.topics.nmea, t, new(st, SENTENCE, header=header(st, t, "gnss"), sentence=line))
+        fix = self.reader.feed(line)
+        if fix is not None and fix.has_position:
+            status = new(st, "sensor_msgs/msg/NavSatStatus", status=0 if fix.quality > 0 else -1, service=1)
+            var = (fix.hdop * 1.5) ** 2 if fix.hdop is not None else 0.0
+            self._write(self.topics.fix, t, new(st, "sensor_msgs/msg/NavSatFix", header=header(st, t, "gnss"),
+                                                status=status, latitude=fix.lat, longitude=fix.lon,
+                                                position_covariance=np.array([var, 0, 0, 0, var, 0, 0, 0, 4 * var]),
+                                                position_covariance_type=1))
+
+    def control(self, t: float, wheel: float, state, commands: dict) -> None:
+        st, tp, sim = self.store, self.topics, self.sim
+        self._flush(t)
+        self._raw(tp.wheel, t, Cdr().header(t, BASE_FRAME).floats(wheel, 0.0, 0.0, 0.0, 0.0, 0.0))
+        steer = float(sim.steer_cmd)
+        if steer != self.last_steer or sim.label[id(sim.driver)] in commands:  # at the driver's rate, or a change
+            self.last_steer = steer
+            self._raw(tp.steering, t, self._command(t, sim.label[id(sim.driver)], sim.safe.label, True, steer, ""))
+        for label, cmd in commands.items():
+            self._raw(tp.commands, t, self._command(t, label, cmd.source or "", cmd.ok,
+                                                    float(cmd.steer) if cmd.ok else 0.0, cmd.reason or ""))
+        driver = sim.driver
+        if sim.label[id(driver)] in commands and getattr(driver, "signals", None) is not None:
+            gps, complex_road, lanes = driver.signals
+            self._write(tp.choice, t, new(st, CHOICE, header=header(st, t, BASE_FRAME), active=driver.active or "",
+                                          gps_reliable=gps, complex_road=complex_road, lane_reliable=lanes))
+        lanes = sim.latest_lanes
+        fresh = lanes is not None and lanes is not self.last_lanes and lanes.path is not None
+        if fresh and t + 1e-9 >= self.next_vision:
+            self.last_lanes, self.next_vision = lanes, t + VISION_PATH_EVERY
+            self._raw(tp.vision_path, t, self._path(lanes.path, t, BASE_FRAME, (0.0, 0.0)))
+        if t + 1e-9 >= self.next_pose:
+            self.next_pose += POSE_EVERY
+            self._pose(t, state)
+        if t + 1e-9 >= self.next_gps_path:
+            self.next_gps_path += GPS_PATH_EVERY
+            self._raw(tp.gps_path, t, self._path(sim.hdmap.global_path(sim.s_hint), t, MAP_FRAME, self.origin))
+
+    def finish(self, sim) -> None:
+        if self.writer is None:
+            return
+        self._flush(math.inf)
+        self.pool.shutdown()
+        self.writer.close()
+        self.writer = None
+
+    # --- messages ---
+    @staticmethod
+    def _command(t: float, tracker: str, source: str, ok: bool, steer: float, reason: str) -> Cdr:
+        return (Cdr().header(t, BASE_FRAME).string(tracker).string(source).boolean(ok).floats(steer)
+                .string(reason))
+
+    def _raw(self, topic: str, t: float, cdr: Cdr) -> None:
+        self.writer.write(self.conn[topic], round(t * 1e9), cdr.bytes())
+        self.count += 1
+
+    def _write(self, topic: str, t: float, msg) -> None:
+        self.writer.write(self.conn[topic], round(t * 1e9), self.store.serialize_cdr(msg, msg.__msgtype__))
+        self.count += 1
+
+    def _flush(self, t: float) -> None:
+        """Write the label images encoded so far (at their arrival times; one still being encoded
+        waits unless it is a second old), so the encoding runs beside the simulation."""
+        st = self.store
+        while self.frames and self.frames[0][0] <= t + 1e-9 and (self.frames[0][2].done()
+                                                                 or self.frames[0][0] < t - 1.0):
+            arrival, exposure, future = self.frames.pop(0)
+            ok, png = future.result()
+            if not ok:
+                raise HybridtrackError(f"the label image of t = {exposure:.2f} s could not be encoded")
+            self._write(self.topics.labels, arrival, new(st, "sensor_msgs/msg/CompressedImage",
+                                                         header=header(st, exposure, CAMERA_FRAME), format="png",
+                                                         data=np.frombuffer(png.tobytes(), dtype=np.uint8)))
+
+    def _pose(self, t: float, state) -> None:
+        x, y = state.x - self.origin[0], state.y - self.origin[1]
+        qz, qw = math.sin(state.yaw / 2), math.cos(state.yaw / 2)
+        self._raw(self.topics.truth, t, Cdr().header(t, MAP_FRAME).floats(x, y, 0.0, 0.0, 0.0, qz, qw))
+        cam = self.camera  # on the car, an optical frame: z forward, x right, y down
+        self._raw(self.topics.tf, t, Cdr().count(2).header(t, MAP_FRAME).string(BASE_FRAME)
+                  .floats(x, y, 0.0, 0.0, 0.0, qz, qw).header(t, BASE_FRAME).string(CAMERA_FRAME)
+                  .floats(cam.x, cam.y, cam.height_m, -0.5, 0.5, -0.5, 0.5))
+
+    @staticmethod
+    def _path(points: np.ndarray, t: float, frame: str, origin: tuple[float, float]) -> Cdr:
+        cdr = Cdr().header(t, frame).count(len(points))
+        for px, py in points:
+            cdr.header(t, frame).floats(float(px) - origin[0], float(py) - origin[1], 0.0, 0.0, 0.0, 0.0, 1.0)
+        return cdr
+
+    def _map_markers(self, hdmap):
+        st = self.store
+        markers = []
+        lines = [(hdmap.route.xy, "route", (0.2, 0.6, 1.0, 0.8), None)]
+        lines += [(b.points, b.role, None, b.marking) for b in hdmap.boundaries]
+        for k, (pts, ns, colour, marking) in enumerate(lines):
+            step = max(1, int(round(1.0 / 0.1)))  # a vertex a metre
+            idx = np.arange(0, len(pts), step)
+            points = [new(st, "geometry_msgs/msg/Point", x=float(pts[i, 0]) - self.origin[0],
+                          y=float(pts[i, 1]) - self.origin[1]) for i in idx]
+            rgba = [colour or MARKING_COLOURS[int(marking[i])] for i in idx]
+            colours = [new(st, "std_msgs/msg/ColorRGBA", r=c[0], g=c[1], b=c[2], a=c[3]) for c in rgba]
+            markers.append(new(st, "visualization_msgs/msg/Marker", header=header(st, 0.0, MAP_FRAME), ns=ns, id=k,
+                               type=4, action=0, pose=new(st, "geometry_msgs/msg/Pose",
+                                                          orientation=new(st, "geometry_msgs/msg/Quaternion", w=1.0)),
+                               scale=new(st, "geometry_msgs/msg/Vector3", x=0.15), color=colours[0], points=points,
+                               colors=colours, frame_locked=True))
+        return new(st, "visualization_msgs/msg/MarkerArray", markers=markers)

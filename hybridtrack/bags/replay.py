@@ -1,0 +1,293 @@
+"""Replay: the trackers and the observer open loop on a recorded drive (a ROS 2 bag), and the
+GNSS reliability timeline of a plain NMEA log (docs/recording.md).
+
+A bag's messages are read in the order of their log times (sensors before the vehicle bus of the
+same instant, as the simulator delivers them); every wheel-speed message is a control instant at
+which each tracker due at its own rate computes its command from the latest fix, IMU sample and
+lane measurement. A bag that ``--record`` wrote from the simulator replays to the same commands
+as that run's shadow mode, bit for bit.
+"""
+
+from __future__ import annotations
+
+import math
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from hybridtrack.bags.messages import TOPICS, Topics, seconds
+from hybridtrack.errors import HybridtrackError
+from hybridtrack.geo import fix_to_utm
+from hybridtrack.sensors.gnss import sim_time_of
+from hybridtrack.sensors.imu import ImuSample
+from hybridtrack.sensors.nmea import NmeaReader
+from hybridtrack.trackers.base import Observation, SteeringCommand
+from hybridtrack.vehicle.params import IONIQ_ELECTRIC_2020, VehicleParams
+
+DECODE_AHEAD = 4  # label images decoded ahead of their use
+JUMP = 0.5  # [s] a gap between vehicle-bus messages longer than this is counted as a jump in time
+SENSOR, BUS, DRIVEN = 0, 1, 2  # the order of messages with the same log time
+
+
+class BagError(HybridtrackError):
+    """A bag that cannot be read, or lacks what a tracker needs (names the topics it has)."""
+
+
+@dataclass
+class TrackerTrace:
+    t: list = field(default_factory=list)  # [s] the control instants it ran
+    steer: list = field(default_factory=list)  # [rad], nan where it gave no command
+    source: list = field(default_factory=list)
+    reason: list = field(default_factory=list)
+
+
+@dataclass
+class ReplayResult:
+    bag: str
+    meta: dict
+    scenario: str | None
+    topics: list[str]
+    ticks: int
+    traces: dict[str, TrackerTrace]
+    driven: tuple[np.ndarray, np.ndarray]  # (t, steer) of the recorded steering, when the bag has it
+    switches: dict[str, list]
+    counts: dict[str, int]  # what was skipped or out of order, by kind
+    errors: dict[str, str] = field(default_factory=dict)  # a tracker that raised: its error
+
+    def rmse_steer_deg(self, name: str) -> float | None:
+        """RMSE(steer) [deg] of a tracker's commands against the driven steering at the same instants."""
+        t_d, s_d = self.driven
+        tr = self.traces[name]
+        if not len(t_d) or not tr.t:
+            return None
+        k = np.searchsorted(t_d, np.asarray(tr.t) + 1e-9, side="right") - 1
+        steer = np.asarray(tr.steer)
+        ok = (k >= 0) & np.isfinite(steer)
+        if not ok.any():
+            return None
+        return float(np.degrees(np.sqrt(np.mean((steer[ok] - s_d[k[ok]]) ** 2))))
+
+    def as_dict(self) -> dict:
+        out = {"bag": self.bag, "scenario": self.scenario, "ticks": self.ticks, "topics_found": self.topics,
+               "counts": self.counts, "errors": self.errors, "trackers": {}}
+        for name, tr in self.traces.items():
+            steer = np.asarray(tr.steer, dtype=float)
+            out["trackers"][name] = {
+                "commands": int(np.isfinite(steer).sum()), "no_command": int((~np.isfinite(steer)).sum()),
+                "rmse_steer_vs_driven_deg": self.rmse_steer_deg(name),
+                "t": [round(v, 4) for v in tr.t],
+                "steer_deg": [None if not math.isfinite(v) else round(math.degrees(v), 5) for v in tr.steer],
+                "source": tr.source, "switches": self.switches.get(name, [])}
+        return out
+
+
+def _read(path: Path, topics: Topics, wanted: set[str]):
+    from rosbags.highlevel import AnyReader
+
+    if not path.exists():
+        raise BagError(f"bag {path}: no such file or folder")
+    events, found = [], []
+    try:
+        with AnyReader([path]) as reader:
+            found = sorted({c.topic for c in reader.connections})
+            conns = [c for c in reader.connections if c.topic in wanted]
+            rank = {topics.wheel: BUS, topics.steering: DRIVEN}
+            for seq, (conn, ts, raw) in enumerate(reader.messages(connections=conns)):
+                events.append((ts, rank.get(conn.topic, SENSOR), seq, conn.topic,
+                               reader.deserialize(raw, conn.msgtype)))
+    except BagError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - rosbags' errors for a truncated or foreign file vary
+        raise BagError(f"bag {path}: cannot be read ({type(exc).__name__}: {exc})") from exc
+    events.sort(key=lambda e: (e[0], e[1], e[2]))
+    return events, found
+
+
+def _meta(path: Path, topics: Topics) -> dict:
+    import json
+
+    from rosbags.highlevel import AnyReader
+
+    try:
+        with AnyReader([path]) as reader:
+            conns = [c for c in reader.connections if c.topic == topics.run]
+            for conn, _, raw in reader.messages(connections=conns):
+                return json.loads(reader.deserialize(raw, conn.msgtype).data)
+    except Exception:  # noqa: BLE001 - read again in _read, which reports it
+        return {}
+    return {}
+
+
+def scenario_of(meta: dict):
+    """The scenario a simulator bag was recorded on (its name, file or map route)."""
+    from hybridtrack.maps.scenario import lanelet_scenario, load_scenario
+
+    ref = meta.get("scenario_ref") or {}
+    if "builtin" in ref:
+        return load_scenario(ref["builtin"])
+    if "route" in ref:
+        origin = tuple(ref["origin"]) if ref.get("origin") else None
+        return lanelet_scenario(ref["file"], *ref["route"], origin)
+    if "file" in ref:
+        return load_scenario(ref["file"])
+    return None
+
+
+def replay(bag: str | Path, trackers: list[str] | None = None, scenario=None, perception: str = "oracle",
+           topics: Topics = TOPICS, vehicle: VehicleParams = IONIQ_ELECTRIC_2020) -> ReplayResult:
+    """Run ``trackers`` (default: the recorded run's driver and shadows) open loop on the bag.
+
+    ``scenario``: the map the GPS trackers follow (a Scenario, a name or a file); default: the one
+    the bag says it was recorded on.
+    """
+    from hybridtrack.maps.scenario import Scenario, load_scenario
+    from hybridtrack.sim.perception import make_frame_pipeline
+    from hybridtrack.sim.simulator import safe_command
+    from hybridtrack.trackers.registry import make_tracker, resolve
+
+    path = Path(bag)
+    if not path.exists():
+        raise BagError(f"bag {path}: no such file or folder")
+    meta = _meta(path, topics)
+    if scenario is None:
+        scenario = scenario_of(meta)
+    elif not isinstance(scenario, Scenario):
+        scenario = load_scenario(scenario)
+    names = trackers or [n for n in [meta.get("tracker"), *meta.get("shadows", [])] if n and n != "reference"]
+    if not names:
+        raise BagError(f"bag {path}: name the trackers to replay (--tracker)")
+    if "reference" in names:
+        raise BagError("the reference driver reads the true state, which a recorded drive does not have")
+    for n in names:
+        resolve(n)
+    hdmap = scenario.hdmap if scenario is not None else None
+    built = {n: make_tracker(n, vehicle, hdmap) for n in names}
+    needs = set().union(*(t.needs for t in built.values()))
+    wanted = {topics.wheel, topics.steering}
+    if "gnss" in needs:
+        wanted.add(topics.nmea)
+    if "imu" in needs:
+        wanted |= {topics.imu, topics.imu_rpy}
+    if "camera" in needs:
+        wanted.add(topics.labels)
+    events, found = _read(path, topics, wanted)
+    required = {topics.wheel} | ({topics.nmea} if "gnss" in needs else set()) \
+        | ({topics.imu} if "imu" in needs else set()) | ({topics.labels} if "camera" in needs else set())
+    missing = sorted(required - set(found))
+    if missing:
+        raise BagError(f"bag {path} lacks {', '.join(missing)} (needed by {', '.join(names)}); "
+                       f"its topics: {', '.join(found) or 'none'}")
+
+    simulated = meta.get("recorder") == "hybridtrack sim"
+    dt = float(meta.get("dt", 0.0)) if simulated else 0.0
+    zone = scenario.utm_zone if scenario is not None else int(meta.get("utm_zone", 52))
+
+    def clock(t: float) -> float:  # the simulator's times are tick * dt: rebuilt exactly from the nanoseconds
+        return round(t / dt) * dt if dt > 0.0 else t
+
+    pipeline = make_frame_pipeline(vehicle, perception) if topics.labels in wanted else None
+    for trk in built.values():
+        trk.reset(0.0)
+    reader = NmeaReader()
+    latest_fix = latest_imu = latest_lanes = None
+    yaw_rates: dict[int, float] = {}
+    has_rpy = topics.imu_rpy in found
+    traces = {n: TrackerTrace() for n in names}
+    next_due = dict.fromkeys(names, -math.inf)
+    driven_t, driven_s = [], []
+    driven = 0.0
+    counts = {"label images undecodable": 0, "nmea rejected": 0, "time jumps": 0, "out of order": 0}
+    last_stamp: dict[str, int] = {}
+    last_bus = None
+    errors: dict[str, str] = {}
+    ticks = 0
+    import cv2
+
+    from hybridtrack.sensors.camera import LaneFrame
+
+    # the label images are decoded one thread ahead of their use (cv2 releases the GIL), a few at a time
+    images = [k for k, e in enumerate(events) if e[3] == topics.labels]
+    pool, decoded, ahead = ThreadPoolExecutor(1), {}, 0
+
+    def decode(k: int):
+        return cv2.imdecode(np.frombuffer(bytes(events[k][4].data), np.uint8), cv2.IMREAD_UNCHANGED)
+
+    for k, (ts, _, _, topic, msg) in enumerate(events):
+        t = clock(ts * 1e-9)
+        stamp_ns = getattr(getattr(msg, "header", None), "stamp", None)
+        if stamp_ns is not None:
+            ns = stamp_ns.sec * 1_000_000_000 + stamp_ns.nanosec
+            if ns < last_stamp.get(topic, -1):
+                counts["out of order"] += 1
+            last_stamp[topic] = ns
+        if topic == topics.nmea:
+            before = reader.rejected
+            fix = reader.feed(msg.sentence)
+            if reader.rejected > before:
+                counts["nmea rejected"] += 1
+                latest_fix = None  # as the simulator's driver: no trusted fix until a good one arrives
+            if fix is not None:
+                utm = fix_to_utm(fix, zone) if fix.has_position else None
+                latest_fix = replace(fix, stamp=sim_time_of(fix) if simulated else t, utm=utm)
+        elif topic == topics.imu:
+            if has_rpy:
+                yaw_rates[ns] = msg.angular_velocity.z
+            else:
+                q = msg.orientation
+                latest_imu = ImuSample(stamp=clock(seconds(msg.header.stamp)), yaw=2.0 * math.atan2(q.z, q.w),
+                                       yaw_rate=msg.angular_velocity.z)
+        elif topic == topics.imu_rpy:
+            rate = yaw_rates.pop(ns, None)
+            if rate is not None:
+                latest_imu = ImuSample(stamp=clock(seconds(msg.header.stamp)), yaw=msg.vector.z, yaw_rate=rate)
+        elif topic == topics.labels:
+            while ahead < len(images) and len(decoded) < DECODE_AHEAD:
+                decoded[images[ahead]] = pool.submit(decode, images[ahead])
+                ahead += 1
+            labels = decoded.pop(k).result()
+            if labels is None:
+                counts["label images undecodable"] += 1
+                continue
+            frame = LaneFrame(stamp=clock(seconds(msg.header.stamp)), labels=labels, lines_visible=0)
+            latest_lanes = pipeline(frame)
+        elif topic == topics.steering:
+            driven = msg.steer
+            driven_t.append(t)
+            driven_s.append(driven)
+        elif topic == topics.wheel:
+            ticks += 1
+            if last_bus is not None and t - last_bus > JUMP:
+                counts["time jumps"] += 1
+            last_bus = t
+            obs = Observation(t=t, speed=msg.twist.linear.x, gnss=latest_fix, imu=latest_imu, lanes=latest_lanes,
+                              truth=None, last_steer=driven)
+            for name, trk in built.items():
+                if t + 1e-9 < next_due[name]:
+                    continue
+                due = next_due[name]
+                next_due[name] = (t if due == -math.inf else due) + 1.0 / trk.rate_hz
+                try:
+                    cmd = safe_command(trk, obs)
+                except Exception as exc:  # noqa: BLE001 - a tracker's bug: its trace stops, the others go on
+                    errors.setdefault(name, f"{type(exc).__name__}: {exc}")
+                    cmd = SteeringCommand(None, source=name, reason="crashed")
+                tr = traces[name]
+                tr.t.append(t)
+                tr.steer.append(cmd.steer if cmd.ok else math.nan)
+                tr.source.append(cmd.source)
+                tr.reason.append(cmd.reason)
+    pool.shutdown()
+    seen = {e[3] for e in events}
+    for topic in sorted(required - seen):
+        counts[f"no messages on {topic}"] = 1
+    if ticks == 0:
+        raise BagError(f"bag {path}: no {topics.wheel} messages, so no control instants")
+    counts["nmea rejected"] = reader.rejected
+    return ReplayResult(bag=str(path), meta=meta, scenario=scenario.name if scenario is not None else None,
+                        topics=found, ticks=ticks, traces=traces,
+                        driven=(np.asarray(driven_t), np.asarray(driven_s)),
+                        switches={n: list(getattr(t, "switches", [])) for n, t in built.items()
+                                  if hasattr(t, "switches")},
+                        counts=counts, errors=errors)

@@ -1,0 +1,161 @@
+"""ROS 2 bags: recording a drive, replaying it bit for bit, bad bags, and NMEA logs."""
+
+import math
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("rosbags", reason="ROS 2 bags need the bags extra (pip install 'hybridtrack[bags]')")
+
+from hybridtrack.bags import recording  # noqa: E402
+from hybridtrack.bags.messages import COMMAND, TOPICS, Cdr, header, new, typestore  # noqa: E402
+from hybridtrack.bags.replay import BagError, replay  # noqa: E402
+from hybridtrack.errors import HybridtrackError  # noqa: E402
+from hybridtrack.sim import simulate  # noqa: E402
+
+NMEA = Path(__file__).resolve().parents[3] / "shared" / "data" / "nmea"
+
+
+def _record(tmp_path, scenario, driver, shadows):
+    taps = recording(tmp_path, scenario, driver, 0)
+    result = simulate(scenario, driver, 0, shadows=shadows, taps=taps)
+    return result, taps[0].path
+
+
+@pytest.mark.slow
+def test_a_recorded_drive_replays_to_the_shadow_commands_bit_for_bit(tmp_path):
+    shadows = ["pp-vision", "pp-gps", "stanley-gps", "hybrid-paper", "hybrid"]
+    res, bag = _record(tmp_path, "roundabout", "reference", shadows)
+    again = simulate("roundabout", "reference", 0, shadows=shadows)  # recording changes nothing
+    assert np.array_equal(res.steer, again.steer) and np.array_equal(res.x, again.x)
+    out = replay(bag)  # the trackers, the map and the clock from the bag's run record
+    assert sorted(out.traces) == sorted(shadows) and out.scenario == "roundabout"
+    for name in shadows:
+        sim, rep = res.shadows[name], out.traces[name]
+        assert np.array_equal(sim.t, rep.t), name
+        assert np.array_equal(sim.steer, np.asarray(rep.steer), equal_nan=True), name
+    assert not any(out.counts.values()) and not out.errors
+    hybrid = out.switches["hybrid"]
+    assert hybrid and {"t", "from", "to", "why"} <= set(hybrid[0])
+
+
+@pytest.mark.slow
+def test_the_driver_replayed_gives_the_steering_it_drove(tmp_path):
+    res, bag = _record(tmp_path, "straight", "hybrid", [])
+    out = replay(bag, ["hybrid", "stanley-gps"])
+    assert out.rmse_steer_deg("hybrid") == 0.0  # the same inputs, the same commands
+    assert out.rmse_steer_deg("stanley-gps") > 0.0
+    t_d, s_d = out.driven
+    assert np.all(np.isfinite(s_d)) and t_d[-1] == pytest.approx(res.t[-1], abs=0.02)
+    summary = out.as_dict()["trackers"]["hybrid"]
+    assert summary["commands"] + summary["no_command"] == len(out.traces["hybrid"].t) and summary["no_command"] == 1
+
+
+def test_the_fast_cdr_writer_gives_rosbags_bytes():
+    st = typestore()
+    for t, frame, tracker, source, ok, steer, reason in ((0.05, "base_link", "hybrid", "pp-vision", True, 0.01, ""),
+                                                          (12.34, "b", "a:b", "", False, 0.0, "no path ahead")):
+        ours = Cdr().header(t, frame).string(tracker).string(source).boolean(ok).floats(steer).string(reason).bytes()
+        theirs = st.serialize_cdr(new(st, COMMAND, header=header(st, t, frame), tracker=tracker, source=source,
+                                      ok=ok, steer=steer, reason=reason), COMMAND)
+        assert ours == bytes(theirs)
+        v = new(st, "geometry_msgs/msg/Vector3", x=1.5, y=-2.0, z=0.25)
+        twist = st.serialize_cdr(new(st, "geometry_msgs/msg/TwistStamped", header=header(st, t, frame),
+                                     twist=new(st, "geometry_msgs/msg/Twist", linear=v)),
+                                 "geometry_msgs/msg/TwistStamped")
+        assert Cdr().header(t, frame).floats(1.5, -2.0, 0.25, 0.0, 0.0, 0.0).bytes() == bytes(twist)
+        path = new(st, "nav_msgs/msg/Path", header=header(st, t, frame), poses=[
+            new(st, "geometry_msgs/msg/PoseStamped", header=header(st, t, frame),
+                pose=new(st, "geometry_msgs/msg/Pose", position=new(st, "geometry_msgs/msg/Point", x=x, y=1.0),
+                         orientation=new(st, "geometry_msgs/msg/Quaternion", w=1.0))) for x in (1.0, 2.0)])
+        cdr = Cdr().header(t, frame).count(2)
+        for x in (1.0, 2.0):
+            cdr.header(t, frame).floats(x, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0)
+        assert cdr.bytes() == bytes(st.serialize_cdr(path, "nav_msgs/msg/Path"))
+
+
+@pytest.fixture(scope="module")
+def small_bag(tmp_path_factory):
+    """A short drive of stanley-gps (no camera), recorded."""
+    folder = tmp_path_factory.mktemp("bags")
+    taps = recording(folder, "straight", "stanley-gps", 3)
+    simulate("straight", "stanley-gps", 3, taps=taps)
+    return taps[0].path
+
+
+def test_a_bag_without_the_topics_a_tracker_needs_names_what_it_has(small_bag):
+    with pytest.raises(BagError, match=r"lacks /camera/lane_labels/compressed \(needed by pp-vision\).*"
+                                       r"its topics: .*/gnss/nmea"):
+        replay(small_bag, ["pp-vision"])
+    with pytest.raises(BagError, match="reads the true state"):
+        replay(small_bag, ["reference"])
+    with pytest.raises(BagError, match="no such file"):
+        replay(small_bag.parent / "nope", ["pp-gps"])
+    renamed = replay(small_bag, ["stanley-gps"], topics=TOPICS)
+    assert renamed.ticks > 100
+
+
+def test_a_truncated_bag_is_a_clear_error(small_bag, tmp_path):
+    broken = tmp_path / "broken"
+    shutil.copytree(small_bag, broken)
+    mcap = next(broken.glob("*.mcap"))
+    data = mcap.read_bytes()
+    mcap.write_bytes(data[: len(data) // 2])
+    with pytest.raises(HybridtrackError, match="cannot be read"):
+        replay(broken, ["stanley-gps"], scenario="straight")
+
+
+def test_messages_out_of_order_and_jumps_in_time_are_counted(tmp_path):
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    st = typestore()
+    path = tmp_path / "jumpy"
+    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        wheel = w.add_connection(TOPICS.wheel, "geometry_msgs/msg/TwistStamped", typestore=st)
+        for topic, kind in ((TOPICS.nmea, "nmea_msgs/msg/Sentence"), (TOPICS.imu, "sensor_msgs/msg/Imu")):
+            w.add_connection(topic, kind, typestore=st)  # there, but silent
+        for k, t in enumerate([0.0, 0.05, 0.1, 2.0, 2.05]):  # a 1.9 s gap
+            stamp_t = 0.02 if k == 2 else t  # and one header stamp behind its predecessor
+            w.write(wheel, round(t * 1e9), Cdr().header(stamp_t, "base_link").floats(5.0, 0, 0, 0, 0, 0).bytes())
+    out = replay(path, ["stanley-gps"], scenario="straight")
+    assert out.ticks == 5 and out.counts["time jumps"] == 1 and out.counts["out of order"] == 1
+    assert all(math.isnan(s) for s in out.traces["stanley-gps"].steer)  # no GNSS in this bag: no command
+
+
+def test_the_command_line_records_and_replays(tmp_path):
+    from typer.testing import CliRunner
+
+    from hybridtrack.cli.main import app
+
+    runner = CliRunner()
+    out = runner.invoke(app, ["sim", "straight", "--tracker", "pp-gps", "--record", str(tmp_path / "bags")])
+    assert out.exit_code == 0, out.output
+    bag = tmp_path / "bags" / "straight_pp-gps_seed0"
+    assert (bag / "metadata.yaml").is_file()
+    out = runner.invoke(app, ["replay", str(bag), "--json", str(tmp_path / "r.json"), "--plot",
+                              str(tmp_path / "r.png")])
+    assert out.exit_code == 0, out.output
+    import json
+
+    data = json.loads((tmp_path / "r.json").read_text())
+    assert data["trackers"]["pp-gps"]["rmse_steer_vs_driven_deg"] == 0.0 and (tmp_path / "r.png").is_file()
+    out = runner.invoke(app, ["replay", str(bag), "--topic", "nope=/x"])
+    assert out.exit_code != 0 and "--topic must be KEY=NAME" in str(out.exception)
+
+
+@pytest.mark.skipif(not NMEA.is_dir(), reason=f"the shared NMEA logs are not at {NMEA}")
+def test_a_real_nmea_log_replays_as_a_gnss_reliability_timeline(tmp_path):
+    from hybridtrack.bags.nmea_log import reliability_timeline
+
+    rtk = reliability_timeline(NMEA / "nmea-rtk.log", tmp_path / "rtk.png")
+    assert rtk["fixes"] > 100 and set(rtk["qualities"]) <= {"0", "1", "2", "4", "5"}
+    assert 0.0 < rtk["reliable_fraction"] < 1.0 and rtk["outages"]  # RTK fixed only part of the time
+    assert (tmp_path / "rtk.png").is_file()
+    sky = reliability_timeline(NMEA / "skytraq-PX1172RH_DS.log")
+    assert sky["rejected"] > 0 and sky["fixes"] > 0  # its broken lines are counted, not lost
+    empty = tmp_path / "empty.nmea"
+    empty.write_text("$GPGGA,garbage*00\n")
+    with pytest.raises(HybridtrackError, match="no fix"):
+        reliability_timeline(empty)
