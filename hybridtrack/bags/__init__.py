@@ -7,15 +7,17 @@ from __future__ import annotations
 from pathlib import Path
 
 
-def recording(record: str | Path | None, scenario: str, tracker: str, seed: int) -> list | None:
+def recording(record: str | Path | None, scenario: str, tracker: str, seed: int, live=None) -> list | None:
     """The taps that record one drive as a ROS 2 bag under ``record`` (one bag folder per run,
-    named after the scenario, the tracker and the seed), or None."""
-    if record is None:
+    named after the scenario, the tracker and the seed) and stream it to ``live`` (a LiveSink),
+    or None for neither."""
+    if record is None and live is None:
         return None
-    from hybridtrack.bags.recorder import BagRecorder
+    from hybridtrack.bags.recorder import BagSink, Recorder
 
     def safe(text: str) -> str:
         return "".join(c if c.isalnum() or c in "-_." else "-" for c in text)
 
     name = f"{safe(Path(str(scenario)).stem)}_{safe(tracker)}_seed{seed}"
-    return [BagRecorder(Path(record) / name)]
+    sinks = ([] if record is None else [BagSink(Path(record) / name)]) + ([] if live is None else [live])
+    return [Recorder(sinks)]

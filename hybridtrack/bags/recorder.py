@@ -1,4 +1,5 @@
-"""A ROS 2 bag (MCAP storage) of one simulated drive: a tap on the Simulator (docs/recording.md)."""
+"""Every message of one simulated drive, into a ROS 2 bag (MCAP storage) or live to Foxglove: a tap on
+the Simulator with sinks (docs/recording.md)."""
 
 from __future__ import annotations
 
@@ -49,17 +50,14 @@ def run_meta(sim) -> dict:
             "map_origin_utm": [float(sc.hdmap.route.x[0]), float(sc.hdmap.route.y[0])]}
 
 
-class BagRecorder:
-    """Writes every message a drive produces into the bag folder ``path`` (replaced if it exists)."""
+class BagSink:
+    """A ROS 2 bag folder in MCAP storage (replaced if it exists)."""
 
-    def __init__(self, path: str | Path, topics: Topics = TOPICS):
-        self.path, self.topics = Path(path), topics
-        self.store = typestore()
-        self.writer = None
-        self.count = 0
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        self.writer, self.conn = None, {}
 
-    # --- the Simulator's tap ---
-    def start(self, sim) -> None:
+    def open(self, store) -> None:
         from rosbags.rosbag2 import StoragePlugin, Writer
 
         if self.path.exists():
@@ -67,6 +65,39 @@ class BagRecorder:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
         self.writer.open()
+        self.store = store
+
+    def add(self, topic: str, msgtype: str) -> None:
+        self.conn[topic] = self.writer.add_connection(topic, msgtype, typestore=self.store)
+
+    def write(self, topic: str, ns: int, data: bytes) -> None:
+        self.writer.write(self.conn[topic], ns, data)
+
+    def close(self) -> None:
+        if self.writer is not None:
+            self.writer.close()
+            self.writer = None
+
+
+class Recorder:
+    """Sends every message a drive produces, serialised as ROS 2 CDR, to its sinks."""
+
+    def __init__(self, sinks: list, topics: Topics = TOPICS):
+        self.sinks, self.topics = sinks, topics
+        self.store = typestore()
+        self.open = False
+        self.count = 0
+
+    @property
+    def path(self) -> Path | None:
+        """The bag folder, when one of the sinks is a bag."""
+        return next((sink.path for sink in self.sinks if isinstance(sink, BagSink)), None)
+
+    # --- the Simulator's tap ---
+    def start(self, sim) -> None:
+        for sink in self.sinks:
+            sink.open(self.store)
+        self.open = True
         tp = self.topics
         kinds = {tp.nmea: SENTENCE, tp.fix: "sensor_msgs/msg/NavSatFix", tp.imu: "sensor_msgs/msg/Imu",
                  tp.imu_rpy: "geometry_msgs/msg/Vector3Stamped", tp.labels: "sensor_msgs/msg/CompressedImage",
@@ -76,8 +107,9 @@ class BagRecorder:
                  tp.truth: "geometry_msgs/msg/PoseStamped", tp.run: "std_msgs/msg/String"}
         if not sim.use_camera:  # no camera in this run: no image topics, so replay names what it lacks
             del kinds[tp.labels], kinds[tp.vision_path]
-        self.conn = {topic: self.writer.add_connection(topic, kind, typestore=self.store)
-                     for topic, kind in kinds.items()}
+        for topic, kind in kinds.items():
+            for sink in self.sinks:
+                sink.add(topic, kind)
         self.sim = sim
         self.origin = (float(sim.hdmap.route.x[0]), float(sim.hdmap.route.y[0]))  # the map frame's (0, 0) in UTM
         self.camera = CameraModel.from_vehicle(sim.vehicle)
@@ -145,12 +177,13 @@ class BagRecorder:
             self._raw(tp.gps_path, t, self._path(sim.hdmap.global_path(sim.s_hint), t, MAP_FRAME, self.origin))
 
     def finish(self, sim) -> None:
-        if self.writer is None:
+        if not self.open:
             return
         self._flush(math.inf)
         self.pool.shutdown()
-        self.writer.close()
-        self.writer = None
+        for sink in self.sinks:
+            sink.close()
+        self.open = False
 
     # --- messages ---
     @staticmethod
@@ -159,11 +192,15 @@ class BagRecorder:
                 .string(reason))
 
     def _raw(self, topic: str, t: float, cdr: Cdr) -> None:
-        self.writer.write(self.conn[topic], round(t * 1e9), cdr.bytes())
-        self.count += 1
+        self._send(topic, t, cdr.bytes())
 
     def _write(self, topic: str, t: float, msg) -> None:
-        self.writer.write(self.conn[topic], round(t * 1e9), self.store.serialize_cdr(msg, msg.__msgtype__))
+        self._send(topic, t, bytes(self.store.serialize_cdr(msg, msg.__msgtype__)))
+
+    def _send(self, topic: str, t: float, data: bytes) -> None:
+        ns = round(t * 1e9)
+        for sink in self.sinks:
+            sink.write(topic, ns, data)
         self.count += 1
 
     def _flush(self, t: float) -> None:
@@ -214,3 +251,8 @@ class BagRecorder:
                                scale=new(st, "geometry_msgs/msg/Vector3", x=0.15), color=colours[0], points=points,
                                colors=colours, frame_locked=True))
         return new(st, "visualization_msgs/msg/MarkerArray", markers=markers)
+
+
+def BagRecorder(path: str | Path, topics: Topics = TOPICS) -> Recorder:  # noqa: N802 - reads as the class it makes
+    """A Recorder into one bag folder."""
+    return Recorder([BagSink(path)], topics)

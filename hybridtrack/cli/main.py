@@ -54,6 +54,10 @@ def sim(
     plot: Annotated[Path | None, typer.Option(help="write a PNG of the run here")] = None,
     record: Annotated[Path | None, typer.Option(
         help="write each drive as a ROS 2 bag (MCAP) into this folder (needs the bags extra)")] = None,
+    live: Annotated[bool, typer.Option(help="stream the drive to Foxglove over WebSocket (needs the live extra)")
+                    ] = False,
+    live_port: Annotated[int, typer.Option(help="the live view's port on 127.0.0.1")] = 8765,
+    live_rate: Annotated[float, typer.Option(help="the live drive's pace, x real time")] = 1.0,
 ) -> None:
     """Run one tracker on one scenario in closed loop (and the reference driver it is judged against)."""
     from hybridtrack.cli.tables import runs_table
@@ -74,7 +78,16 @@ def sim(
             err_console.print(f"[dim]map: {note}[/dim]")
     elif scenario is None:
         raise HybridtrackError("give a scenario (a built-in name or a file), or --map FILE.osm --route FROM_ID:TO_ID")
-    run, _ = run_one(scenario, tracker, seed, perception, plot, record)
+    sink = None
+    if live:
+        from hybridtrack.bags.live import LiveSink
+
+        if not 0 < live_port < 65536 or live_rate <= 0:
+            raise HybridtrackError(f"--live-port must be 1-65535 and --live-rate > 0, got {live_port}, {live_rate}")
+        sink = LiveSink(port=live_port, rate=live_rate)
+        console.print(f"live view: in Foxglove, open a connection to ws://127.0.0.1:{live_port} (the reference "
+                      f"drives first, unrecorded; then the tracker's drive streams at {live_rate:g}x real time)")
+    run, _ = run_one(scenario, tracker, seed, perception, plot, record, sink)
     console.print(runs_table([run]))
     if not run["success"]:
         console.print(f"[red]failed:[/red] {run['failure_reason']}")

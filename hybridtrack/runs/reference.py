@@ -43,9 +43,10 @@ def _check_names(scenarios: list[str], trackers: list[str]) -> None:
 
 
 def run_one(scenario: str | Scenario, tracker: str, seed: int = 0, perception: str = "oracle",
-            plot: str | Path | None = None, record: str | Path | None = None) -> tuple[dict, SimResult]:
+            plot: str | Path | None = None, record: str | Path | None = None, live=None) -> tuple[dict, SimResult]:
     """One tracker on one scenario (a name, a file, or a Scenario), with its reference run:
-    (JSON record, SimResult). ``record``: a folder to write the tracker's drive into as a bag."""
+    (JSON record, SimResult). ``record``: a folder to write the tracker's drive into as a bag;
+    ``live``: a LiveSink to stream it to (hybridtrack.bags.live)."""
     if isinstance(scenario, Scenario):
         _check_names([], [tracker])
         sc = scenario
@@ -53,7 +54,7 @@ def run_one(scenario: str | Scenario, tracker: str, seed: int = 0, perception: s
         _check_names([scenario], [tracker])
         sc = load_scenario(scenario)
     shadows = [] if tracker == REFERENCE else [tracker]
-    taps = recording(record, sc.name, tracker, seed)
+    taps = recording(record, sc.name, tracker, seed, live)
     ref = simulate(sc, REFERENCE, seed, perception=perception, shadows=shadows,
                    taps=taps if tracker == REFERENCE else None)
     res = ref if tracker == REFERENCE else simulate(sc, tracker, seed, perception=perception, taps=taps)
