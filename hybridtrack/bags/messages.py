@@ -29,6 +29,7 @@ class Topics:
     imu: str = "/imu/data"
     imu_rpy: str = "/imu/rpy"
     labels: str = "/camera/lane_labels/compressed"
+    image: str = "/camera/image/compressed"
     wheel: str = "/vehicle/wheel_speed"
     steering: str = "/vehicle/steering_cmd"
     commands: str = "/hybridtrack/commands"

@@ -33,6 +33,7 @@ from hybridtrack.sensors.nmea import NmeaReader
 # lossless PNG of a label image: run-length coding, no row filter (1.4 ms a frame against 5 ms with the defaults)
 PNG = [cv2.IMWRITE_PNG_COMPRESSION, 1, cv2.IMWRITE_PNG_STRATEGY, cv2.IMWRITE_PNG_STRATEGY_RLE,
        cv2.IMWRITE_PNG_FILTER, cv2.IMWRITE_PNG_FILTER_NONE]
+JPEG = [cv2.IMWRITE_JPEG_QUALITY, 92]  # a camera image (perception enet): lossy, as camera drivers send it
 POSE_EVERY = 0.05  # [s] truth and tf: 20 Hz
 GPS_PATH_EVERY = 0.5  # [s] the map's path ahead: 2 Hz
 VISION_PATH_EVERY = 0.1  # [s] the lane pipeline's path: at most 10 Hz (every frame's is in the label images)
@@ -101,12 +102,17 @@ class Recorder:
         tp = self.topics
         kinds = {tp.nmea: SENTENCE, tp.fix: "sensor_msgs/msg/NavSatFix", tp.imu: "sensor_msgs/msg/Imu",
                  tp.imu_rpy: "geometry_msgs/msg/Vector3Stamped", tp.labels: "sensor_msgs/msg/CompressedImage",
+                 tp.image: "sensor_msgs/msg/CompressedImage",
                  tp.wheel: "geometry_msgs/msg/TwistStamped", tp.steering: COMMAND, tp.commands: COMMAND,
                  tp.choice: CHOICE, tp.vision_path: "nav_msgs/msg/Path", tp.gps_path: "nav_msgs/msg/Path",
                  tp.map: "visualization_msgs/msg/MarkerArray", tp.tf: "tf2_msgs/msg/TFMessage",
                  tp.truth: "geometry_msgs/msg/PoseStamped", tp.run: "std_msgs/msg/String"}
         if not sim.use_camera:  # no camera in this run: no image topics, so replay names what it lacks
-            del kinds[tp.labels], kinds[tp.vision_path]
+            del kinds[tp.labels], kinds[tp.image], kinds[tp.vision_path]
+        elif sim.perception == "enet":  # camera images, not label images
+            del kinds[tp.labels]
+        else:
+            del kinds[tp.image]
         for topic, kind in kinds.items():
             for sink in self.sinks:
                 sink.add(topic, kind)
@@ -123,11 +129,13 @@ class Recorder:
         self._write(tp.map, 0.0, self._map_markers(sim.hdmap))
 
     def frame(self, arrival: float, frame) -> None:
-
-        if frame.labels is None:  # an RGB frame (perception enet): its labels come from the network on replay
+        if frame.labels is None:  # a camera image (perception enet): JPEG, as a camera driver sends it
+            self.frames.append((arrival, frame.stamp, self.topics.image, "jpeg",
+                                self.pool.submit(cv2.imencode, ".jpg", frame.image, JPEG)))
             return
         image = frame.labels.copy()  # the simulator draws the next frame into the same buffer
-        self.frames.append((arrival, frame.stamp, self.pool.submit(cv2.imencode, ".png", image, PNG)))
+        self.frames.append((arrival, frame.stamp, self.topics.labels, "png",
+                            self.pool.submit(cv2.imencode, ".png", image, PNG)))
 
     def imu(self, t: float, sample) -> None:
         yaw, zeros = sample.yaw, (0.0,) * 9
@@ -207,15 +215,15 @@ class Recorder:
         """Write the label images encoded so far (at their arrival times; one still being encoded
         waits unless it is a second old), so the encoding runs beside the simulation."""
         st = self.store
-        while self.frames and self.frames[0][0] <= t + 1e-9 and (self.frames[0][2].done()
+        while self.frames and self.frames[0][0] <= t + 1e-9 and (self.frames[0][-1].done()
                                                                  or self.frames[0][0] < t - 1.0):
-            arrival, exposure, future = self.frames.pop(0)
-            ok, png = future.result()
+            arrival, exposure, topic, fmt, future = self.frames.pop(0)
+            ok, data = future.result()
             if not ok:
-                raise HybridtrackError(f"the label image of t = {exposure:.2f} s could not be encoded")
-            self._write(self.topics.labels, arrival, new(st, "sensor_msgs/msg/CompressedImage",
-                                                         header=header(st, exposure, CAMERA_FRAME), format="png",
-                                                         data=np.frombuffer(png.tobytes(), dtype=np.uint8)))
+                raise HybridtrackError(f"the camera frame of t = {exposure:.2f} s could not be encoded")
+            self._write(topic, arrival, new(st, "sensor_msgs/msg/CompressedImage",
+                                            header=header(st, exposure, CAMERA_FRAME), format=fmt,
+                                            data=np.frombuffer(data.tobytes(), dtype=np.uint8)))
 
     def _pose(self, t: float, state) -> None:
         x, y = state.x - self.origin[0], state.y - self.origin[1]

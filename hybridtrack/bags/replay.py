@@ -170,11 +170,12 @@ def replay(bag: str | Path, trackers: list[str] | None = None, scenario=None, pe
         wanted.add(topics.nmea)
     if "imu" in needs:
         wanted |= {topics.imu, topics.imu_rpy}
+    camera = topics.image if perception == "enet" else topics.labels  # images through ENet-SAD, or labels
     if "camera" in needs:
-        wanted.add(topics.labels)
+        wanted.add(camera)
     events, found = _read(path, topics, wanted)
     required = {topics.wheel} | ({topics.nmea} if "gnss" in needs else set()) \
-        | ({topics.imu} if "imu" in needs else set()) | ({topics.labels} if "camera" in needs else set())
+        | ({topics.imu} if "imu" in needs else set()) | ({camera} if "camera" in needs else set())
     missing = sorted(required - set(found))
     if missing:
         raise BagError(f"bag {path} lacks {', '.join(missing)} (needed by {', '.join(names)}); "
@@ -187,7 +188,7 @@ def replay(bag: str | Path, trackers: list[str] | None = None, scenario=None, pe
     def clock(t: float) -> float:  # the simulator's times are tick * dt: rebuilt exactly from the nanoseconds
         return round(t / dt) * dt if dt > 0.0 else t
 
-    pipeline = make_frame_pipeline(vehicle, perception) if topics.labels in wanted else None
+    pipeline = make_frame_pipeline(vehicle, perception) if camera in wanted else None
     for trk in built.values():
         trk.reset(0.0)
     reader = NmeaReader()
@@ -198,7 +199,7 @@ def replay(bag: str | Path, trackers: list[str] | None = None, scenario=None, pe
     next_due = dict.fromkeys(names, -math.inf)
     driven_t, driven_s = [], []
     driven = 0.0
-    counts = {"label images undecodable": 0, "nmea rejected": 0, "time jumps": 0, "out of order": 0}
+    counts = {"camera images undecodable": 0, "nmea rejected": 0, "time jumps": 0, "out of order": 0}
     last_stamp: dict[str, int] = {}
     last_bus = None
     errors: dict[str, str] = {}
@@ -208,7 +209,7 @@ def replay(bag: str | Path, trackers: list[str] | None = None, scenario=None, pe
     from hybridtrack.sensors.camera import LaneFrame
 
     # the label images are decoded one thread ahead of their use (cv2 releases the GIL), a few at a time
-    images = [k for k, e in enumerate(events) if e[3] == topics.labels]
+    images = [k for k, e in enumerate(events) if e[3] == camera]
     pool, decoded, ahead = ThreadPoolExecutor(1), {}, 0
 
     def decode(k: int):
@@ -242,15 +243,17 @@ def replay(bag: str | Path, trackers: list[str] | None = None, scenario=None, pe
             rate = yaw_rates.pop(ns, None)
             if rate is not None:
                 latest_imu = ImuSample(stamp=clock(seconds(msg.header.stamp)), yaw=msg.vector.z, yaw_rate=rate)
-        elif topic == topics.labels:
+        elif topic == camera:
             while ahead < len(images) and len(decoded) < DECODE_AHEAD:
                 decoded[images[ahead]] = pool.submit(decode, images[ahead])
                 ahead += 1
-            labels = decoded.pop(k).result()
-            if labels is None:
-                counts["label images undecodable"] += 1
+            pixels = decoded.pop(k).result()
+            if pixels is None:
+                counts["camera images undecodable"] += 1
                 continue
-            frame = LaneFrame(stamp=clock(seconds(msg.header.stamp)), labels=labels, lines_visible=0)
+            stamp = clock(seconds(msg.header.stamp))
+            frame = (LaneFrame(stamp=stamp, labels=None, lines_visible=0, image=pixels) if perception == "enet"
+                     else LaneFrame(stamp=stamp, labels=pixels, lines_visible=0))
             latest_lanes = pipeline(frame)
         elif topic == topics.steering:
             driven = msg.steer

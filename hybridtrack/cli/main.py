@@ -163,7 +163,8 @@ def replay(
     route: Annotated[str | None, typer.Option(help="... and the route through it, FROM_ID:TO_ID")] = None,
     perception: Annotated[str, typer.Option(help="oracle (label images) | enet")] = "oracle",
     topic: Annotated[list[str] | None, typer.Option(
-        help="KEY=NAME: read a topic under another name (keys: nmea, imu, imu_rpy, labels, wheel, steering)")] = None,
+        help="KEY=NAME: read a topic under another name (keys: nmea, imu, imu_rpy, labels, image, wheel, "
+             "steering)")] = None,
     json_path: Annotated[Path | None, typer.Option("--json", help="write the commands and decisions here")] = None,
     plot: Annotated[Path | None, typer.Option(help="write a PNG here")] = None,
 ) -> None:
@@ -217,8 +218,43 @@ def replay(
         plot_replay(result, plot)
 
 
-maps_app = typer.Typer(no_args_is_help=True, help="HD maps: export a scenario as a Lanelet2 map.")
+maps_app = typer.Typer(no_args_is_help=True, help="HD maps: a Lanelet2 map's contents, a scenario as a Lanelet2 map.")
 app.add_typer(maps_app, name="maps")
+
+
+@maps_app.command("info")
+def maps_info(
+    osm: Annotated[Path, typer.Argument(help="a Lanelet2 map (OSM XML)")],
+    route: Annotated[str | None, typer.Option(help="FROM_ID:TO_ID: also route and build its HD map")] = None,
+) -> None:
+    """Load a Lanelet2 map (and a route through it): what it holds, what was dropped, how long it took."""
+    import time
+
+    from hybridtrack.maps.lanelet import load_lanelet_map, route_hdmap
+    from hybridtrack.maps.scenario import parse_route
+
+    t0 = time.perf_counter()
+    m = load_lanelet_map(osm)
+    t_load = time.perf_counter() - t0
+    layer = m.lmap.laneletLayer
+    passable = sum(1 for ll in layer if m.rules.canPass(ll))
+    console.print(f"{osm}: {len(layer)} lanelets ({passable} a vehicle may use), "
+                  f"{len(m.lmap.regulatoryElementLayer)} regulatory elements, frame {m.frame}, UTM zone "
+                  f"{m.utm_zone}; loaded in {t_load:.2f} s")
+    if route is not None:
+        def bad(problem: str):
+            raise HybridtrackError(f"--route: {problem}")
+
+        t0 = time.perf_counter()
+        lanelets = m.route(*parse_route(route, bad))
+        hd, notes = route_hdmap(m, lanelets)
+        t_route = time.perf_counter() - t0
+        tags = ", ".join(f"{t} {v.sum() * 0.1:.0f} m" for t, v in hd.tags.items() if v.any()) or "none"
+        console.print(f"route {route}: {len(lanelets)} lanelets, {hd.length:.1f} m, {len(hd.boundaries)} lines, "
+                      f"tags: {tags}; routed and built in {t_route:.2f} s (with the load: {t_load + t_route:.2f} s)")
+        m.notes += notes
+    for note in m.notes:
+        console.print(f"[dim]{note}[/dim]")
 
 
 @maps_app.command("export")

@@ -53,6 +53,26 @@ def test_the_driver_replayed_gives_the_steering_it_drove(tmp_path):
     assert summary["commands"] + summary["no_command"] == len(out.traces["hybrid"].t) and summary["no_command"] == 1
 
 
+@pytest.mark.slow
+def test_camera_images_replay_through_enet_sad_as_they_drove(tmp_path):
+    taps = recording(tmp_path, "straight", "reference", 0)
+    res = simulate("straight", "reference", 0, shadows=["pp-vision"], perception="enet", taps=taps)
+    out = replay(taps[0].path, ["pp-vision"], perception="enet")
+    sim, rep = res.shadows["pp-vision"].steer, np.asarray(out.traces["pp-vision"].steer)
+    assert np.array_equal(np.isnan(sim), np.isnan(rep))
+    assert np.degrees(np.sqrt(np.nanmean((sim - rep) ** 2))) < 0.1  # JPEG frames: close, not bit for bit
+    with pytest.raises(BagError, match="lacks /camera/lane_labels/compressed"):
+        replay(taps[0].path, ["pp-vision"])  # this bag holds camera images, not label images
+
+
+def test_bench_records_one_bag_per_drive(tmp_path):
+    from hybridtrack.runs.reference import run_bench
+
+    run_bench(["straight"], ["reference", "pp-gps"], seed=1, workers=1, record=tmp_path)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["straight_pp-gps_seed1", "straight_reference_seed1"]
+    assert replay(tmp_path / "straight_pp-gps_seed1").rmse_steer_deg("pp-gps") == 0.0
+
+
 def test_the_fast_cdr_writer_gives_rosbags_bytes():
     st = typestore()
     for t, frame, tracker, source, ok, steer, reason in ((0.05, "base_link", "hybrid", "pp-vision", True, 0.01, ""),
