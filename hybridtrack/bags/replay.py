@@ -26,7 +26,8 @@ from hybridtrack.sensors.nmea import NmeaReader
 from hybridtrack.trackers.base import Observation, SteeringCommand
 from hybridtrack.vehicle.params import IONIQ_ELECTRIC_2020, VehicleParams
 
-DECODE_AHEAD = 4  # label images decoded ahead of their use
+DECODE_AHEAD = 6  # camera frames decoded ahead of their use
+DECODERS = 2  # threads decoding them (the decoding is as long as the rest of a replay)
 JUMP = 0.5  # [s] a gap between vehicle-bus messages longer than this is counted as a jump in time
 SENSOR, BUS, DRIVEN = 0, 1, 2  # the order of messages with the same log time
 
@@ -210,7 +211,7 @@ def replay(bag: str | Path, trackers: list[str] | None = None, scenario=None, pe
 
     # the label images are decoded one thread ahead of their use (cv2 releases the GIL), a few at a time
     images = [k for k, e in enumerate(events) if e[3] == camera]
-    pool, decoded, ahead = ThreadPoolExecutor(1), {}, 0
+    pool, decoded, ahead = ThreadPoolExecutor(DECODERS), {}, 0
 
     def decode(k: int):
         return cv2.imdecode(np.frombuffer(bytes(events[k][4].data), np.uint8), cv2.IMREAD_UNCHANGED)
