@@ -13,11 +13,16 @@ def recording(record: str | Path | None, scenario: str, tracker: str, seed: int,
     or None for neither."""
     if record is None and live is None:
         return None
-    from hybridtrack.bags.recorder import BagSink, Recorder
+    from hybridtrack.bags.recorder import BagSink, MessageRecorder
 
     def safe(text: str) -> str:
         return "".join(c if c.isalnum() or c in "-_." else "-" for c in text)
 
-    name = f"{safe(Path(str(scenario)).stem)}_{safe(tracker)}_seed{seed}"
+    import hashlib
+
+    stem = safe(Path(str(scenario)).stem)
+    if str(scenario) != Path(str(scenario)).stem:  # a file: two folders may hold roads of one name
+        stem += "-" + hashlib.sha1(str(Path(str(scenario)).resolve()).encode()).hexdigest()[:6]
+    name = f"{stem}_{safe(tracker)}_seed{seed}"
     sinks = ([] if record is None else [BagSink(Path(record) / name)]) + ([] if live is None else [live])
-    return [Recorder(sinks)]
+    return [MessageRecorder(sinks)]

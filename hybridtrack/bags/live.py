@@ -12,28 +12,38 @@ import time
 from hybridtrack.bags.messages import TOPICS
 from hybridtrack.errors import HybridtrackError
 
-LATCHED = (TOPICS.map, TOPICS.run)
 LATCH_EVERY = 2.0  # [s] of simulated time
 
 class LiveSink:
     """Foxglove WebSocket server on ``host:port`` (port 0: any free port; see ``port``)."""
 
-    def __init__(self, host: str = "127.0.0.1", port: int = 8765, rate: float | None = 1.0, server=None):
-        self.host, self.port_wanted, self.rate = host, port, rate
+    def __init__(self, host: str = "127.0.0.1", port: int = 8765, rate: float | None = 1.0, server=None,
+                 latched: tuple[str, ...] = (TOPICS.map, TOPICS.run)):
+        self.host, self.port_wanted, self.rate, self.latched_topics = host, port, rate, latched
         self.server, self.own_server = server, server is None
         self.channels: dict = {}
         self.latched: dict[str, bytes] = {}
         self.next_latch = 0
         self.t0_wall = None
 
-    def open(self, store) -> None:
+    def start(self) -> None:
+        """Start the server now (before a drive, so a port in use is said at once)."""
         try:
             import foxglove
         except ImportError as exc:
             raise HybridtrackError("the live view needs foxglove-sdk: pip install 'hybridtrack[live]'") from exc
-        self.foxglove, self.store = foxglove, store
+        self.foxglove = foxglove
         if self.server is None:
-            self.server = foxglove.start_server(name="hybridtrack", host=self.host, port=self.port_wanted)
+            try:
+                self.server = foxglove.start_server(name="hybridtrack", host=self.host, port=self.port_wanted)
+            except RuntimeError as exc:
+                raise HybridtrackError(f"the live view cannot listen on {self.host}:{self.port_wanted} "
+                                       f"({exc})") from exc
+
+    def open(self, store) -> None:
+        if getattr(self, "foxglove", None) is None or self.server is None:
+            self.start()
+        self.store = store
         self.t0_wall = None
 
     @property
@@ -55,7 +65,7 @@ class LiveSink:
             if ahead > 0.002:
                 time.sleep(ahead)
         self.channels[topic].log(data, log_time=ns)
-        if topic in LATCHED:  # sent once by the recorder: again every few seconds, for a viewer who joins late
+        if topic in self.latched_topics:  # sent once by the recorder: again every few seconds, for late viewers
             self.latched[topic] = data
         if ns >= self.next_latch:
             self.next_latch = ns + int(LATCH_EVERY * 1e9)

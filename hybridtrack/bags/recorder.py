@@ -27,6 +27,7 @@ from hybridtrack.bags.messages import (
     typestore,
 )
 from hybridtrack.errors import HybridtrackError
+from hybridtrack.maps.geometry import SAMPLE_SPACING
 from hybridtrack.sensors.camera import CameraModel
 from hybridtrack.sensors.nmea import NmeaReader
 
@@ -44,7 +45,8 @@ def run_meta(sim) -> dict:
     """What replay needs to rebuild the run: the scenario (its name, file or map route), the seed,
     the trackers, the clock."""
     sc = sim.scenario
-    ref = sc.map_ref or ({"builtin": sc.name} if sc.source.endswith("(built-in)") else {"file": sc.source})
+    ref = sc.map_ref or ({"builtin": sc.name} if sc.source.endswith("(built-in)")
+                         else {"file": str(Path(sc.source).resolve())})
     return {"recorder": "hybridtrack sim", "scenario": sc.name, "scenario_ref": ref, "seed": sim.seed,
             "tracker": sim.label[id(sim.driver)], "shadows": [sim.label[id(t)] for t in sim.shadow_trackers],
             "perception": sim.perception, "dt": sim.cfg.dt, "utm_zone": sc.utm_zone,
@@ -80,8 +82,9 @@ class BagSink:
             self.writer = None
 
 
-class Recorder:
-    """Sends every message a drive produces, serialised as ROS 2 CDR, to its sinks."""
+class MessageRecorder:
+    """Sends every message a drive produces, serialised as ROS 2 CDR, to its sinks (a tap on the
+    Simulator)."""
 
     def __init__(self, sinks: list, topics: Topics = TOPICS):
         self.sinks, self.topics = sinks, topics
@@ -141,7 +144,8 @@ class Recorder:
         yaw, zeros = sample.yaw, (0.0,) * 9
         self._raw(self.topics.imu, t, Cdr().header(sample.stamp, BASE_FRAME)
                   .floats(0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)).floats(*zeros)
-                  .floats(0.0, 0.0, sample.yaw_rate).floats(*zeros).floats(0.0, 0.0, 0.0).floats(*zeros))
+                  .floats(0.0, 0.0, sample.yaw_rate).floats(*zeros).floats(0.0, 0.0, 0.0).floats(-1.0, *zeros[1:]))
+        # (covariance[0] = -1: no linear acceleration in this message, as sensor_msgs/Imu defines)
         self._raw(self.topics.imu_rpy, t, Cdr().header(sample.stamp, BASE_FRAME).floats(0.0, 0.0, yaw))
 
     def nmea(self, t: float, line: str) -> None:
@@ -149,7 +153,8 @@ class Recorder:
         self._write(self.topics.nmea, t, new(st, SENTENCE, header=header(st, t, "gnss"), sentence=line))
         fix = self.reader.feed(line)
         if fix is not None and fix.has_position:
-            status = new(st, "sensor_msgs/msg/NavSatStatus", status=0 if fix.quality > 0 else -1, service=1)
+            code = {0: -1, 1: 0, 2: 1}.get(fix.quality, 2)  # RTK (fixed or float) as GBAS: NavSatStatus has no finer
+            status = new(st, "sensor_msgs/msg/NavSatStatus", status=code, service=1)
             var = (fix.hdop * 1.5) ** 2 if fix.hdop is not None else 0.0
             self._write(self.topics.fix, t, new(st, "sensor_msgs/msg/NavSatFix", header=header(st, t, "gnss"),
                                                 status=status, latitude=fix.lat, longitude=fix.lon,
@@ -230,9 +235,10 @@ class Recorder:
         qz, qw = math.sin(state.yaw / 2), math.cos(state.yaw / 2)
         self._raw(self.topics.truth, t, Cdr().header(t, MAP_FRAME).floats(x, y, 0.0, 0.0, 0.0, qz, qw))
         cam = self.camera  # on the car, an optical frame: z forward, x right, y down
-        self._raw(self.topics.tf, t, Cdr().count(2).header(t, MAP_FRAME).string(BASE_FRAME)
+        self._raw(self.topics.tf, t, Cdr().count(3).header(t, MAP_FRAME).string(BASE_FRAME)
                   .floats(x, y, 0.0, 0.0, 0.0, qz, qw).header(t, BASE_FRAME).string(CAMERA_FRAME)
-                  .floats(cam.x, cam.y, cam.height_m, -0.5, 0.5, -0.5, 0.5))
+                  .floats(cam.x, cam.y, cam.height_m, -0.5, 0.5, -0.5, 0.5).header(t, BASE_FRAME).string("gnss")
+                  .floats(self.sim.vehicle.gnss_x, 0.0, 1.5, 0.0, 0.0, 0.0, 1.0))  # the antenna, on the roof
 
     @staticmethod
     def _path(points: np.ndarray, t: float, frame: str, origin: tuple[float, float]) -> Cdr:
@@ -247,7 +253,7 @@ class Recorder:
         lines = [(hdmap.route.xy, "route", (0.2, 0.6, 1.0, 0.8), None)]
         lines += [(b.points, b.role, None, b.marking) for b in hdmap.boundaries]
         for k, (pts, ns, colour, marking) in enumerate(lines):
-            step = max(1, int(round(1.0 / 0.1)))  # a vertex a metre
+            step = max(1, int(round(1.0 / SAMPLE_SPACING)))  # a vertex a metre
             idx = np.arange(0, len(pts), step)
             points = [new(st, "geometry_msgs/msg/Point", x=float(pts[i, 0]) - self.origin[0],
                           y=float(pts[i, 1]) - self.origin[1]) for i in idx]
@@ -259,8 +265,3 @@ class Recorder:
                                scale=new(st, "geometry_msgs/msg/Vector3", x=0.15), color=colours[0], points=points,
                                colors=colours, frame_locked=True))
         return new(st, "visualization_msgs/msg/MarkerArray", markers=markers)
-
-
-def BagRecorder(path: str | Path, topics: Topics = TOPICS) -> Recorder:  # noqa: N802 - reads as the class it makes
-    """A Recorder into one bag folder."""
-    return Recorder([BagSink(path)], topics)

@@ -42,6 +42,7 @@ class TrackerTrace:
     steer: list = field(default_factory=list)  # [rad], nan where it gave no command
     source: list = field(default_factory=list)
     reason: list = field(default_factory=list)
+    choice: list = field(default_factory=list)  # an observer's: (active, gps_reliable, complex_road, lane_reliable)
 
 
 @dataclass
@@ -81,44 +82,99 @@ class ReplayResult:
                 "t": [round(v, 4) for v in tr.t],
                 "steer_deg": [None if not math.isfinite(v) else round(math.degrees(v), 5) for v in tr.steer],
                 "source": tr.source, "switches": self.switches.get(name, [])}
+            if tr.choice:
+                out["trackers"][name]["observer"] = [
+                    {"active": a, "gps_reliable": g, "complex_road": c, "lane_reliable": lane}
+                    for a, g, c, lane in tr.choice]
         return out
 
+    def write_bag(self, path: str | Path) -> None:
+        """The replay's commands (/replay/commands) and observer decisions (/replay/observer) as a bag."""
+        from hybridtrack.bags.messages import CHOICE, COMMAND, Cdr, typestore
+        from hybridtrack.bags.recorder import BagSink
 
-def _read(path: Path, topics: Topics, wanted: set[str]):
-    from rosbags.highlevel import AnyReader
+        sink = BagSink(path)
+        sink.open(typestore())
+        sink.add("/replay/commands", COMMAND)
+        sink.add("/replay/observer", CHOICE)
+        try:
+            for name, tr in self.traces.items():
+                for k, t in enumerate(tr.t):
+                    ok = math.isfinite(tr.steer[k])
+                    sink.write("/replay/commands", round(t * 1e9), Cdr().header(t, "base_link").string(name)
+                               .string(tr.source[k] or "").boolean(ok).floats(tr.steer[k] if ok else 0.0)
+                               .string(tr.reason[k] or "").bytes())
+                for t, (active, gps, complex_road, lane) in zip(tr.t, tr.choice, strict=False):
+                    sink.write("/replay/observer", round(t * 1e9), Cdr().header(t, "base_link").string(active)
+                               .boolean(gps).boolean(complex_road).boolean(lane).bytes())
+        finally:
+            sink.close()
+
+
+EXPECTED = {"nmea": "nmea_msgs/msg/Sentence", "fix": "sensor_msgs/msg/NavSatFix", "imu": "sensor_msgs/msg/Imu",
+            "imu_rpy": "geometry_msgs/msg/Vector3Stamped", "labels": "sensor_msgs/msg/CompressedImage",
+            "image": "sensor_msgs/msg/CompressedImage", "wheel": "geometry_msgs/msg/TwistStamped",
+            "steering": "hybridtrack_msgs/msg/SteeringCommand", "run": "std_msgs/msg/String"}
+
+
+def _reader(path: Path):
+    try:
+        from rosbags.highlevel import AnyReader
+    except ImportError as exc:
+        raise HybridtrackError("ROS 2 bags need the rosbags package: pip install 'hybridtrack[bags]'") from exc
+    return AnyReader([path])
+
+
+def _open(path: Path, topics: Topics) -> tuple[dict[str, str], dict]:
+    """The bag's topics with their types, and its run record (empty for a bag of another stack)."""
+    import json
 
     if not path.exists():
         raise BagError(f"bag {path}: no such file or folder")
-    events, found = [], []
     try:
-        with AnyReader([path]) as reader:
-            found = sorted({c.topic for c in reader.connections})
+        with _reader(path) as reader:
+            types = {c.topic: c.msgtype for c in reader.connections}
+            meta = {}
+            runs = [c for c in reader.connections if c.topic == topics.run and c.msgtype == EXPECTED["run"]]
+            for conn, _, raw in reader.messages(connections=runs) if runs else ():  # (no list: every topic)
+                meta = json.loads(reader.deserialize(raw, conn.msgtype).data)
+                break
+    except HybridtrackError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - rosbags' errors for a truncated or foreign file vary
+        raise BagError(f"bag {path}: cannot be read ({type(exc).__name__}: {exc})") from exc
+    if not types:
+        raise BagError(f"bag {path}: it has no topics")
+    return types, meta
+
+
+def _read(path: Path, topics: Topics, wanted: set[str]) -> list:
+    events = []
+    try:
+        with _reader(path) as reader:
             conns = [c for c in reader.connections if c.topic in wanted]
             rank = {topics.wheel: BUS, topics.steering: DRIVEN}
             for seq, (conn, ts, raw) in enumerate(reader.messages(connections=conns)):
                 events.append((ts, rank.get(conn.topic, SENSOR), seq, conn.topic,
                                reader.deserialize(raw, conn.msgtype)))
-    except BagError:
-        raise
-    except Exception as exc:  # noqa: BLE001 - rosbags' errors for a truncated or foreign file vary
+    except Exception as exc:  # noqa: BLE001
         raise BagError(f"bag {path}: cannot be read ({type(exc).__name__}: {exc})") from exc
     events.sort(key=lambda e: (e[0], e[1], e[2]))
-    return events, found
+    return events
 
 
-def _meta(path: Path, topics: Topics) -> dict:
-    import json
+def _navsat_fix(msg, t: float, zone: int):
+    """A NavSatFix as our GnssFix: status GBAS (RTK) as fix quality 4, SBAS 2, a fix 1, none 0; HDOP
+    from the horizontal variance as sigma = 1.5 m x HDOP (the recorder's convention), 99.9 unknown."""
+    from hybridtrack.sensors.nmea import GnssFix
 
-    from rosbags.highlevel import AnyReader
-
-    try:
-        with AnyReader([path]) as reader:
-            conns = [c for c in reader.connections if c.topic == topics.run]
-            for conn, _, raw in reader.messages(connections=conns):
-                return json.loads(reader.deserialize(raw, conn.msgtype).data)
-    except Exception:  # noqa: BLE001 - read again in _read, which reports it
-        return {}
-    return {}
+    quality = {-1: 0, 0: 1, 1: 2, 2: 4}.get(int(msg.status.status), 0)
+    var = float(msg.position_covariance[0]) if msg.position_covariance_type > 0 else -1.0
+    hdop = math.sqrt(var) / 1.5 if var > 0.0 else 99.9
+    ok = quality > 0 and math.isfinite(msg.latitude) and math.isfinite(msg.longitude)
+    fix = GnssFix(time_of_day=t % 86400.0, lat=msg.latitude if ok else None, lon=msg.longitude if ok else None,
+                  quality=quality, hdop=hdop, satellites=0, stamp=t)
+    return replace(fix, utm=fix_to_utm(fix, zone)) if ok else fix
 
 
 def scenario_of(meta: dict):
@@ -149,9 +205,7 @@ def replay(bag: str | Path, trackers: list[str] | None = None, scenario=None, pe
     from hybridtrack.trackers.registry import make_tracker, resolve
 
     path = Path(bag)
-    if not path.exists():
-        raise BagError(f"bag {path}: no such file or folder")
-    meta = _meta(path, topics)
+    types, meta = _open(path, topics)
     if scenario is None:
         scenario = scenario_of(meta)
     elif not isinstance(scenario, Scenario):
@@ -166,21 +220,27 @@ def replay(bag: str | Path, trackers: list[str] | None = None, scenario=None, pe
     hdmap = scenario.hdmap if scenario is not None else None
     built = {n: make_tracker(n, vehicle, hdmap) for n in names}
     needs = set().union(*(t.needs for t in built.values()))
-    wanted = {topics.wheel, topics.steering}
-    if "gnss" in needs:
-        wanted.add(topics.nmea)
-    if "imu" in needs:
-        wanted |= {topics.imu, topics.imu_rpy}
-    camera = topics.image if perception == "enet" else topics.labels  # images through ENet-SAD, or labels
-    if "camera" in needs:
-        wanted.add(camera)
-    events, found = _read(path, topics, wanted)
-    required = {topics.wheel} | ({topics.nmea} if "gnss" in needs else set()) \
-        | ({topics.imu} if "imu" in needs else set()) | ({camera} if "camera" in needs else set())
-    missing = sorted(required - set(found))
+    found = sorted(types)
+    gnss_key = "nmea" if topics.nmea in types or topics.fix not in types else "fix"  # NMEA, else NavSatFix
+    camera_key = "image" if perception == "enet" else "labels"  # camera images through ENet-SAD, or labels
+    keys = ["wheel", "steering"] + ([gnss_key] if "gnss" in needs else []) + (["imu", "imu_rpy"] if "imu" in needs
+                                                                               else []) \
+        + ([camera_key] if "camera" in needs else [])
+    by_topic: dict[str, str] = {}
+    for key in keys:
+        topic = getattr(topics, key)
+        if topic in by_topic:
+            raise BagError(f"topics {by_topic[topic]} and {key} are both {topic}")
+        by_topic[topic] = key
+        if topic in types and types[topic] != EXPECTED[key]:
+            raise BagError(f"bag {path}: {topic} ({key}) is {types[topic]}, not {EXPECTED[key]}")
+    required = {getattr(topics, k) for k in keys if k not in ("steering", "imu_rpy")}
+    missing = sorted(required - set(types))
     if missing:
         raise BagError(f"bag {path} lacks {', '.join(missing)} (needed by {', '.join(names)}); "
-                       f"its topics: {', '.join(found) or 'none'}")
+                       f"its topics: {', '.join(found)}")
+    events = _read(path, topics, set(by_topic))
+    camera = getattr(topics, camera_key)
 
     simulated = meta.get("recorder") == "hybridtrack sim"
     dt = float(meta.get("dt", 0.0)) if simulated else 0.0
@@ -189,18 +249,19 @@ def replay(bag: str | Path, trackers: list[str] | None = None, scenario=None, pe
     def clock(t: float) -> float:  # the simulator's times are tick * dt: rebuilt exactly from the nanoseconds
         return round(t / dt) * dt if dt > 0.0 else t
 
-    pipeline = make_frame_pipeline(vehicle, perception) if camera in wanted else None
+    pipeline = make_frame_pipeline(vehicle, perception) if camera in by_topic else None
     for trk in built.values():
         trk.reset(0.0)
     reader = NmeaReader()
     latest_fix = latest_imu = latest_lanes = None
     yaw_rates: dict[int, float] = {}
-    has_rpy = topics.imu_rpy in found
+    has_rpy = topics.imu_rpy in by_topic and topics.imu_rpy in types
     traces = {n: TrackerTrace() for n in names}
     next_due = dict.fromkeys(names, -math.inf)
     driven_t, driven_s = [], []
     driven = 0.0
-    counts = {"camera images undecodable": 0, "nmea rejected": 0, "time jumps": 0, "out of order": 0}
+    counts = {"camera images undecodable": 0, "nmea rejected": 0, "time jumps": 0, "out of order": 0,
+              "non-finite values": 0}
     last_stamp: dict[str, int] = {}
     last_bus = None
     errors: dict[str, str] = {}
@@ -214,7 +275,13 @@ def replay(bag: str | Path, trackers: list[str] | None = None, scenario=None, pe
     pool, decoded, ahead = ThreadPoolExecutor(DECODERS), {}, 0
 
     def decode(k: int):
-        return cv2.imdecode(np.frombuffer(bytes(events[k][4].data), np.uint8), cv2.IMREAD_UNCHANGED)
+        try:
+            img = cv2.imdecode(np.frombuffer(bytes(events[k][4].data), np.uint8),
+                               cv2.IMREAD_COLOR if perception == "enet" else cv2.IMREAD_UNCHANGED)
+        except cv2.error:
+            return None
+        shape_ok = img is not None and (img.ndim == 3 if perception == "enet" else img.ndim == 2)
+        return img if shape_ok else None  # a wrong kind of image is an undecodable one
 
     for k, (ts, _, _, topic, msg) in enumerate(events):
         t = clock(ts * 1e-9)
@@ -222,29 +289,31 @@ def replay(bag: str | Path, trackers: list[str] | None = None, scenario=None, pe
         if stamp_ns is not None:
             ns = stamp_ns.sec * 1_000_000_000 + stamp_ns.nanosec
             if ns < last_stamp.get(topic, -1):
-                counts["out of order"] += 1
+                counts["out of order"] += 1  # counted; the message is still the latest one to arrive
             last_stamp[topic] = ns
-        if topic == topics.nmea:
+        key = by_topic[topic]
+        if key == "fix":
+            latest_fix = _navsat_fix(msg, t, zone)
+        elif key == "nmea":
             before = reader.rejected
             fix = reader.feed(msg.sentence)
             if reader.rejected > before:
-                counts["nmea rejected"] += 1
                 latest_fix = None  # as the simulator's driver: no trusted fix until a good one arrives
             if fix is not None:
                 utm = fix_to_utm(fix, zone) if fix.has_position else None
                 latest_fix = replace(fix, stamp=sim_time_of(fix) if simulated else t, utm=utm)
-        elif topic == topics.imu:
+        elif key == "imu":
             if has_rpy:
                 yaw_rates[ns] = msg.angular_velocity.z
             else:
                 q = msg.orientation
                 latest_imu = ImuSample(stamp=clock(seconds(msg.header.stamp)), yaw=2.0 * math.atan2(q.z, q.w),
                                        yaw_rate=msg.angular_velocity.z)
-        elif topic == topics.imu_rpy:
+        elif key == "imu_rpy":
             rate = yaw_rates.pop(ns, None)
             if rate is not None:
                 latest_imu = ImuSample(stamp=clock(seconds(msg.header.stamp)), yaw=msg.vector.z, yaw_rate=rate)
-        elif topic == camera:
+        elif key == camera_key:
             while ahead < len(images) and len(decoded) < DECODE_AHEAD:
                 decoded[images[ahead]] = pool.submit(decode, images[ahead])
                 ahead += 1
@@ -256,12 +325,17 @@ def replay(bag: str | Path, trackers: list[str] | None = None, scenario=None, pe
             frame = (LaneFrame(stamp=stamp, labels=None, lines_visible=0, image=pixels) if perception == "enet"
                      else LaneFrame(stamp=stamp, labels=pixels, lines_visible=0))
             latest_lanes = pipeline(frame)
-        elif topic == topics.steering:
+        elif key == "steering":
+            if not math.isfinite(msg.steer):
+                counts["non-finite values"] += 1
+                continue
             driven = msg.steer
             driven_t.append(t)
             driven_s.append(driven)
-        elif topic == topics.wheel:
+        elif key == "wheel":
             ticks += 1
+            if not math.isfinite(msg.twist.linear.x):
+                counts["non-finite values"] += 1  # the trackers refuse it: no command this cycle
             if last_bus is not None and t - last_bus > JUMP:
                 counts["time jumps"] += 1
             last_bus = t
@@ -282,6 +356,9 @@ def replay(bag: str | Path, trackers: list[str] | None = None, scenario=None, pe
                 tr.steer.append(cmd.steer if cmd.ok else math.nan)
                 tr.source.append(cmd.source)
                 tr.reason.append(cmd.reason)
+                signals = getattr(trk, "signals", None)
+                if signals is not None:  # the observer's choice and its three signals, each cycle
+                    tr.choice.append((getattr(trk, "active", None) or "", *signals))
     pool.shutdown()
     seen = {e[3] for e in events}
     for topic in sorted(required - seen):
@@ -292,6 +369,6 @@ def replay(bag: str | Path, trackers: list[str] | None = None, scenario=None, pe
     return ReplayResult(bag=str(path), meta=meta, scenario=scenario.name if scenario is not None else None,
                         topics=found, ticks=ticks, traces=traces,
                         driven=(np.asarray(driven_t), np.asarray(driven_s)),
-                        switches={n: list(getattr(t, "switches", [])) for n, t in built.items()
-                                  if hasattr(t, "switches")},
+                        switches={n: [sw for sw in getattr(t, "switches", []) if sw["from"] is not None]
+                                  for n, t in built.items() if hasattr(t, "switches")},
                         counts=counts, errors=errors)

@@ -10,6 +10,7 @@ from typing import Annotated
 import numpy as np
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from hybridtrack.errors import HybridtrackError, check_count
@@ -22,6 +23,29 @@ if not console.is_terminal:  # piped or captured: do not fold the tables to 80 c
 err_console = Console(stderr=True)
 if not err_console.is_terminal:  # errors in logs stay on one line
     err_console = Console(stderr=True, width=200)
+
+
+def _map_scenario(scenario: str | None, map_file: Path | None, route: str | None, need: bool = True):
+    """The scenario the options name: a name or file, or a route through a Lanelet2 map (its notes
+    printed); None when neither is given and ``need`` is False."""
+    if map_file is None and route is None:
+        if scenario is None and need:
+            raise HybridtrackError("give a scenario (a built-in name or a file), or --map FILE.osm --route "
+                                   "FROM_ID:TO_ID")
+        return scenario
+    if scenario is not None:
+        raise HybridtrackError("give a scenario or --map with --route, not both")
+    if map_file is None or route is None:
+        raise HybridtrackError("--map FILE.osm and --route FROM_ID:TO_ID go together: give both")
+    from hybridtrack.maps.scenario import lanelet_scenario, parse_route
+
+    def bad(problem: str):
+        raise HybridtrackError(f"--route: {problem}")
+
+    sc = lanelet_scenario(map_file, *parse_route(route, bad))
+    for note in sc.notes:
+        err_console.print(f"map: {escape(note)}", style="dim", highlight=False)
+    return sc
 
 
 def _write_json(path: Path | None, obj) -> None:
@@ -64,20 +88,7 @@ def sim(
     from hybridtrack.runs.reference import run_one
 
     check_count("--seed", seed, 0)
-    if map_file is not None or route is not None:
-        from hybridtrack.maps.scenario import lanelet_scenario, parse_route
-
-        if scenario is not None or map_file is None or route is None:
-            raise HybridtrackError("give a scenario, or --map FILE.osm with --route FROM_ID:TO_ID, not both")
-
-        def bad(problem: str):
-            raise HybridtrackError(f"--route: {problem}")
-
-        scenario = lanelet_scenario(map_file, *parse_route(route, bad))
-        for note in scenario.notes:
-            err_console.print(f"[dim]map: {note}[/dim]")
-    elif scenario is None:
-        raise HybridtrackError("give a scenario (a built-in name or a file), or --map FILE.osm --route FROM_ID:TO_ID")
+    scenario = _map_scenario(scenario, map_file, route)
     sink = None
     if live:
         from hybridtrack.bags.live import LiveSink
@@ -85,6 +96,7 @@ def sim(
         if not 0 < live_port < 65536 or live_rate <= 0:
             raise HybridtrackError(f"--live-port must be 1-65535 and --live-rate > 0, got {live_port}, {live_rate}")
         sink = LiveSink(port=live_port, rate=live_rate)
+        sink.start()  # a port in use is said now, not after the reference drive
         console.print(f"live view: in Foxglove, open a connection to ws://127.0.0.1:{live_port} (the reference "
                       f"drives first, unrecorded; then the tracker's drive streams at {live_rate:g}x real time)")
     run, _ = run_one(scenario, tracker, seed, perception, plot, record, sink)
@@ -92,7 +104,9 @@ def sim(
     if not run["success"]:
         console.print(f"[red]failed:[/red] {run['failure_reason']}")
     if record is not None:
-        console.print(f"bag written under {record}/")
+        from hybridtrack.bags import recording
+
+        console.print(f"bag written: {recording(record, getattr(scenario, 'name', scenario), tracker, seed)[0].path}")
     _write_json(json_path, run)
 
 
@@ -163,24 +177,33 @@ def replay(
     route: Annotated[str | None, typer.Option(help="... and the route through it, FROM_ID:TO_ID")] = None,
     perception: Annotated[str, typer.Option(help="oracle (label images) | enet")] = "oracle",
     topic: Annotated[list[str] | None, typer.Option(
-        help="KEY=NAME: read a topic under another name (keys: nmea, imu, imu_rpy, labels, image, wheel, "
+        help="KEY=NAME: read a topic under another name (keys: nmea, fix, imu, imu_rpy, labels, image, wheel, "
              "steering)")] = None,
     json_path: Annotated[Path | None, typer.Option("--json", help="write the commands and decisions here")] = None,
     plot: Annotated[Path | None, typer.Option(help="write a PNG here")] = None,
+    out: Annotated[Path | None, typer.Option(help="write the commands and decisions as a bag here")] = None,
 ) -> None:
     """Run trackers and the observer open loop on a recorded drive (each tracker's RMSE(steer)
     against the driven steering), or plot the GNSS reliability timeline of an NMEA log."""
     import dataclasses
 
     from hybridtrack.bags.messages import TOPICS
+    from hybridtrack.bags.replay import EXPECTED
 
+    REPLAY_KEYS = [k for k in EXPECTED if k != "run"]  # noqa: N806
     if log.is_file() and log.suffix not in (".mcap", ".db3"):  # a plain NMEA log
         from hybridtrack.bags.nmea_log import reliability_timeline
 
+        extra = [opt for opt, v in (("--tracker", tracker), ("--scenario", scenario), ("--map", map_file),
+                                    ("--route", route), ("--topic", topic), ("--out", out)) if v]
+        if extra:
+            raise HybridtrackError(f"{log} is an NMEA log: it replays as a GNSS timeline, without {', '.join(extra)}")
         timeline = reliability_timeline(log, plot)
-        console.print(f"{log}: {timeline['fixes']} fixes, {timeline['rejected']} lines rejected; GPS reliable "
-                      f"{100 * timeline['reliable_fraction']:.1f} % of fixes, {len(timeline['outages'])} outages "
-                      f"(longest {timeline['longest_outage_s']:.1f} s); qualities {timeline['qualities']}")
+        console.print(f"{log}: {timeline['fixes']} fixes, {timeline['rejected']} lines rejected, "
+                      f"{timeline['times_not_increasing']} times not increasing, {len(timeline['gaps'])} gaps "
+                      f"without fixes; GPS reliable {100 * timeline['reliable_fraction']:.1f} % of fixes, "
+                      f"{len(timeline['outages'])} outages (longest {timeline['longest_outage_s']:.1f} s); "
+                      f"qualities {timeline['qualities']}")
         _write_json(json_path, timeline)
         return
     from hybridtrack.bags.replay import replay as run_replay
@@ -189,21 +212,10 @@ def replay(
     topics = TOPICS
     for item in topic or []:
         key, _, name = item.partition("=")
-        if key not in {f.name for f in dataclasses.fields(TOPICS)} or not name:
-            raise HybridtrackError(f"--topic must be KEY=NAME with KEY one of "
-                                   f"{', '.join(f.name for f in dataclasses.fields(TOPICS))}, got {item!r}")
+        if key not in REPLAY_KEYS or not name:
+            raise HybridtrackError(f"--topic must be KEY=NAME with KEY one of {', '.join(REPLAY_KEYS)}, got {item!r}")
         topics = dataclasses.replace(topics, **{key: name})
-    sc = scenario
-    if map_file is not None or route is not None:
-        from hybridtrack.maps.scenario import lanelet_scenario, parse_route
-
-        if map_file is None or route is None or scenario is not None:
-            raise HybridtrackError("give --scenario, or --map FILE.osm with --route FROM_ID:TO_ID")
-
-        def bad(problem: str):
-            raise HybridtrackError(f"--route: {problem}")
-
-        sc = lanelet_scenario(map_file, *parse_route(route, bad))
+    sc = _map_scenario(scenario, map_file, route, need=False)
     result = run_replay(log, tracker, sc, perception, topics)
     console.print(replay_table(result))
     for kind, n in result.counts.items():
@@ -212,6 +224,8 @@ def replay(
     for name, err in result.errors.items():
         console.print(f"[red]{name} raised:[/red] {err}")
     _write_json(json_path, result.as_dict())
+    if out is not None:
+        result.write_bag(out)
     if plot is not None:
         from hybridtrack.bags.plots import plot_replay
 
@@ -600,10 +614,10 @@ def main() -> None:
     try:
         app()
     except HybridtrackError as exc:
-        err_console.print(f"[red]error:[/red] {exc}", highlight=False)
+        err_console.print(f"[red]error:[/red] {escape(str(exc))}", highlight=False)
         sys.exit(2)
     except OSError as exc:
-        err_console.print(f"[red]error:[/red] {exc}", highlight=False)
+        err_console.print(f"[red]error:[/red] {escape(str(exc))}", highlight=False)
         sys.exit(2)
 
 

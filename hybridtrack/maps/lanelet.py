@@ -43,6 +43,9 @@ JOIN_GAP = 0.5  # [m] one lanelet's line continues in the next one's when their 
 MAX_LINES = 4  # lines read across the road on each side of the route lanelet
 EXPORT_SPACING = 1.0  # [m] vertex spacing of exported line strings
 EXPORT_MAX_LANELET = 50.0  # [m] exported lanelets are cut at least this often
+# a lanelet is cut where its speed [m/s], bank [rad] or corridor [m] moves this far from its start value (a map's
+# own speed varies continuously with its curvature caps); a scenario file's values are stepwise: cut exactly there
+EXPORT_TOLERANCE = (0.05 / 3.6, math.radians(0.05), 0.01, 0.01)
 CURB_TYPES = ("curbstone", "road_border")
 PAINT_TYPES = ("line_thin", "line_thick")
 NOT_ROAD = ("crosswalk", "walkway", "stairs", "rail", "bus_lane_pedestrian")
@@ -482,6 +485,19 @@ def _on_ring(m: LaneletMap, ll, max_lanelets: int = 16, max_length: float = 400.
     return found
 
 
+def _checked(ll, key: str, lo: float, hi: float, source: str) -> float | None:
+    """One of our lanelet attributes as a number in (lo, hi] (lo exclusive for speeds and corridors,
+    inclusive for the bank), None where absent; out of range or not a number: a MapError."""
+    if key not in ll.attributes:
+        return None
+    v = _float(_attr(ll, key))
+    inside = v is not None and (lo <= v <= hi if key.endswith("bank_deg") else lo < v <= hi)
+    if not inside:
+        raise MapError(f"map {source}: lanelet {ll.id}: {key} must be a number in ({lo:g}, {hi:g}], "
+                       f"got {_attr(ll, key)!r}")
+    return v
+
+
 def _has_light(ll) -> bool:
     return any(_attr(reg, "subtype") == "traffic_light" for reg in ll.regulatoryElements)
 
@@ -540,12 +556,12 @@ def route_hdmap(m: LaneletMap, lanelets: list) -> tuple[HDMap, list[str]]:
         prev_light = k > 0 and _has_light(lanelets[k - 1])
         for t in _lanelet_tags(m, ll, prev_light):
             tags[t][a:b] = True
-        planned = _float(_attr(ll, "hybridtrack:speed_kmh"))
+        planned = _checked(ll, "hybridtrack:speed_kmh", 0.0, 160.0, m.source)
         if planned is not None:
             speed[a:b], explicit_speed[a:b] = kmh_to_mps(planned), True
         else:
             speed[a:b] = rules.speedLimit(ll).speedLimitMPS
-        bank[a:b] = math.radians(_float(_attr(ll, "hybridtrack:bank_deg")) or 0.0)
+        bank[a:b] = math.radians(_checked(ll, "hybridtrack:bank_deg", -20.0, 20.0, m.source) or 0.0)
         lines, corridor = _lines_at(m, ll)
         per_lanelet_lines.append((k, a, b, lines))
         idx = np.arange(a, b)
@@ -557,7 +573,7 @@ def route_hdmap(m: LaneletMap, lanelets: list) -> tuple[HDMap, list[str]]:
         corridor_right[idx] = dist[corridor["right"]] + SHOULDER * lines[corridor["right"]].open_edge
         lane_width[idx] = dist[0] + dist[1]
         for key, name in (("hybridtrack:corridor_left", corridor_left), ("hybridtrack:corridor_right", corridor_right)):
-            v = _float(_attr(ll, key))
+            v = _checked(ll, key, 0.0, 50.0, m.source)
             if v is not None:
                 name[idx] = v
     # curves: no faster than the lateral-acceleration cap (maps written by `maps export` plan their own speed),
@@ -691,8 +707,13 @@ def export_osm(scenario, path: str | Path) -> tuple[int, int]:
                           float(hd.corridor_right[j])))
     cuts = [0]
     max_run = int(EXPORT_MAX_LANELET / SAMPLE_SPACING)
+    tolerance = np.array(EXPORT_TOLERANCE)  # speed, bank, corridor left, corridor right
+
+    def differs(a: tuple, b: tuple) -> bool:  # lines and tags exactly; the values within a tolerance
+        return a[:2] != b[:2] or bool(np.any(np.abs(np.subtract(a[2:], b[2:])) > tolerance))
+
     for j in range(1, n - 1):
-        if signature[j] != signature[j - 1] or j - cuts[-1] >= max_run:
+        if differs(signature[j], signature[cuts[-1]]) or j - cuts[-1] >= max_run:
             cuts.append(j)
     cuts.append(n - 1)
     step = int(round(EXPORT_SPACING / SAMPLE_SPACING))

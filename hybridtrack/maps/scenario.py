@@ -478,19 +478,24 @@ def lanelet_scenario(file: str | Path, start_id: int, goal_id: int, origin: tupl
     if not isinstance(speed, list):
         chk.fail("speed", "must be a list of {from, kmh}: caps on the map's speed")
     s = hd.route.s
+    caps = np.full(len(s), np.inf)  # a profile as in a scenario file: each entry holds up to the next one
     for i, z in enumerate(sorted(speed, key=lambda z: z.get("from", 0) if isinstance(z, dict) else 0)):
         key = f"speed[{i}]"
         chk.mapping(z, key, {"from", "kmh"}, set())
-        a = chk.number(z, "from", key, nonneg=True)
-        cap = kmh_to_mps(chk.number(z, "kmh", key, positive=True, hi=160.0))
-        hd.speed_limit[s >= a] = np.minimum(hd.speed_limit[s >= a], cap)
+        a = chk.number(z, "from", key, nonneg=True, hi=hd.length)
+        caps[s >= a] = kmh_to_mps(chk.number(z, "kmh", key, positive=True, hi=160.0))
+    hd.speed_limit[:] = np.minimum(hd.speed_limit, caps)
     wide = np.flatnonzero(hd.lane_width >= MIN_START_WIDTH)
     first = float(s[wide[0]]) if len(wide) else 0.0
     if first > 0.0 and "start" not in data:
         notes.append(f"starts at s = {first:.1f} m, where the lane is {MIN_START_WIDTH} m wide")
     start = _start(chk, data, hd.length, default_s=first)
+    gnss = _gnss_zones(chk, data)
+    for i, z in enumerate(gnss):
+        if z.start >= hd.length:
+            chk.fail(f"gnss[{i}].from", f"is beyond the route's end ({hd.length:.1f} m)")
     return Scenario(name=name or f"{Path(file).stem}:{start_id}:{goal_id}", description=description, source=source,
-                    hdmap=hd, gnss_zones=_gnss_zones(chk, data), start=start, notes=m.notes + notes,
+                    hdmap=hd, gnss_zones=gnss, start=start, notes=m.notes + notes,
                     map_ref={"file": str(Path(file).resolve()), "route": [start_id, goal_id],
                              "origin": list(origin) if origin else None})
 

@@ -184,7 +184,7 @@ class Simulator:
         self.active = 0
         self.tick = 0
         self.ended = False
-        self.taps = list(taps or [])  # listeners to every message and command (a bag recorder): Tap below
+        self.taps = list(taps or [])  # listeners to every message and command (a bag recorder): see the docstring
         for tap in self.taps:
             tap.start(self)
 
@@ -202,8 +202,9 @@ class Simulator:
         try:
             return self._tick()
         except BaseException as exc:
-            self.ended, self.success, self.failed_at = True, False, self.s_hint
+            self.success, self.failed_at = False, self.s_hint
             self.reason = f"the run raised {type(exc).__name__}: {exc}"
+            self._end()  # the taps close what they hold (a bag keeps what was recorded up to here)
             raise
 
     def _tick(self) -> bool:

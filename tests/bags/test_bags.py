@@ -179,3 +179,50 @@ def test_a_real_nmea_log_replays_as_a_gnss_reliability_timeline(tmp_path):
     empty.write_text("$GPGGA,garbage*00\n")
     with pytest.raises(HybridtrackError, match="no fix"):
         reliability_timeline(empty)
+
+
+def test_other_topic_names_a_crashed_drive_and_two_roads_of_one_name(tmp_path):
+    import dataclasses
+
+    from hybridtrack.bags.messages import Topics
+    from hybridtrack.bags.recorder import BagSink, MessageRecorder
+    from hybridtrack.errors import PluginError
+    from hybridtrack.trackers import SteeringCommand
+
+    theirs = dataclasses.replace(TOPICS, nmea="/sensing/gnss/nmea", wheel="/vehicle/status/velocity",
+                                 imu="/sensing/imu", imu_rpy="/sensing/imu/rpy")
+    rec = MessageRecorder([BagSink(tmp_path / "theirs")], theirs)
+    simulate("straight", "pp-gps", 0, taps=[rec])
+    with pytest.raises(BagError, match="lacks /imu/data, /vehicle/wheel_speed"):  # (GNSS from /gnss/fix)
+        replay(tmp_path / "theirs", ["pp-gps"])
+    assert replay(tmp_path / "theirs", ["pp-gps"], topics=theirs).rmse_steer_deg("pp-gps") == 0.0
+    with pytest.raises(BagError, match=r"/sensing/imu \(nmea\) is sensor_msgs/msg/Imu"):
+        replay(tmp_path / "theirs", ["pp-gps"], topics=dataclasses.replace(theirs, nmea="/sensing/imu"))
+    assert isinstance(Topics(), Topics)
+    navsat = replay(tmp_path / "theirs", ["pp-gps"], topics=dataclasses.replace(theirs, nmea="/none"))
+    steer = np.asarray(navsat.traces["pp-gps"].steer)  # GNSS from sensor_msgs/NavSatFix when there is no NMEA
+    assert np.isfinite(steer[10:]).all() and np.degrees(np.nanmax(np.abs(steer))) < 5.0
+
+    class Crashes:  # drives 3 s, then raises
+        name, needs, rate_hz = "crashes", frozenset(), 20.0
+
+        def reset(self, steer=0.0):
+            pass
+
+        def command(self, obs):
+            if obs.t > 3.0:
+                raise KeyError("bug")
+            return SteeringCommand(0.0, source="crashes")
+
+    taps = recording(tmp_path, "straight", "crashes", 0)
+    with pytest.raises(PluginError):
+        simulate("straight", Crashes(), 0, taps=taps)
+    kept = replay(taps[0].path, ["pp-gps"], scenario="straight")  # what was recorded up to the crash is kept
+    assert 2.9 < kept.traces["pp-gps"].t[-1] < 3.1
+
+    for folder in ("a", "b"):
+        (tmp_path / folder).mkdir()
+        (tmp_path / folder / "road.yaml").write_text((Path(__file__).parents[2] / "hybridtrack" / "maps" / "scenarios"
+                                                      / "straight.yaml").read_text())
+    paths = {recording(tmp_path, str(tmp_path / f / "road.yaml"), "pp-gps", 0)[0].path for f in ("a", "b")}
+    assert len(paths) == 2  # one bag each, not one over the other

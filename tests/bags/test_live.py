@@ -11,7 +11,7 @@ websockets = pytest.importorskip("websockets", reason="the test's WebSocket clie
 
 from hybridtrack.bags.live import LiveSink  # noqa: E402
 from hybridtrack.bags.messages import TOPICS  # noqa: E402
-from hybridtrack.bags.recorder import Recorder  # noqa: E402
+from hybridtrack.bags.recorder import MessageRecorder  # noqa: E402
 from hybridtrack.sim import Simulator  # noqa: E402
 
 
@@ -20,7 +20,7 @@ def test_a_client_sees_the_advertised_channels_and_receives_the_drive():
 
     server = foxglove.start_server(host="127.0.0.1", port=0)  # any free port
     sink = LiveSink(rate=None, server=server)  # as fast as it runs
-    drive = threading.Thread(target=lambda: Simulator("straight", "pp-gps", 0, taps=[Recorder([sink])]).run())
+    drive = threading.Thread(target=lambda: Simulator("straight", "pp-gps", 0, taps=[MessageRecorder([sink])]).run())
 
     async def watch():
         async with websockets.connect(f"ws://127.0.0.1:{server.port}", subprotocols=["foxglove.sdk.v1"]) as ws:
