@@ -373,7 +373,7 @@ def _build(data: dict, source: str) -> Scenario:
     if not isinstance(speed, list) or not speed:
         chk.fail("speed", "must be a non-empty list of {from, kmh}")
     speed_limit = np.full(n, np.nan)
-    for i, z in enumerate(sorted(speed, key=lambda z: z.get("from", 0) if isinstance(z, dict) else 0)):
+    for i, z in enumerate(sorted(speed, key=_station_of)):
         key = f"speed[{i}]"
         chk.mapping(z, key, {"from", "kmh"}, set())
         a = chk.number(z, "from", key, nonneg=True)
@@ -394,6 +394,12 @@ def _build(data: dict, source: str) -> Scenario:
     desc = data.get("description", "")
     return Scenario(name=name, description=str(desc), source=source, hdmap=hdmap, gnss_zones=gnss,
                     start=start, parts=data.get("part_names", []))
+
+
+def _station_of(zone) -> float:
+    """A zone's ``from`` to sort by (checked where it is read; a malformed one sorts first)."""
+    v = zone.get("from", 0) if isinstance(zone, dict) else 0
+    return float(v) if isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) else 0.0
 
 
 def _gnss_zones(chk: _Checker, data: dict) -> list[GnssZone]:
@@ -479,7 +485,7 @@ def lanelet_scenario(file: str | Path, start_id: int, goal_id: int, origin: tupl
         chk.fail("speed", "must be a list of {from, kmh}: caps on the map's speed")
     s = hd.route.s
     caps = np.full(len(s), np.inf)  # a profile as in a scenario file: each entry holds up to the next one
-    for i, z in enumerate(sorted(speed, key=lambda z: z.get("from", 0) if isinstance(z, dict) else 0)):
+    for i, z in enumerate(sorted(speed, key=_station_of)):
         key = f"speed[{i}]"
         chk.mapping(z, key, {"from", "kmh"}, set())
         a = chk.number(z, "from", key, nonneg=True, hi=hd.length)

@@ -33,8 +33,12 @@ def lookahead_distance(v: float) -> float:
     return LD_MIN if ld < LD_MIN else LD_MAX if ld > LD_MAX else ld
 
 
+MAX_SPACING = 100.0  # [m] the farthest apart two consecutive points of a path to track may be
+
+
 def check_path(path: np.ndarray, name: str = "path") -> np.ndarray:
-    """A (N, 2) float path with N >= 2, finite, without repeated consecutive points; else PathError."""
+    """A (N, 2) float path with N >= 2, finite, without repeated consecutive points, none more than
+    MAX_SPACING apart; else PathError."""
     try:
         p = path if isinstance(path, np.ndarray) and path.dtype == np.float64 else np.asarray(path, dtype=float)
     except (TypeError, ValueError) as exc:
@@ -43,12 +47,18 @@ def check_path(path: np.ndarray, name: str = "path") -> np.ndarray:
         raise PathError(f"{name} must have shape (N, 2), got {p.shape}")
     if len(p) < 2:
         raise PathError(f"{name} needs at least two points, got {len(p)}")
-    d = p[1:] - p[:-1]
-    shortest = float(np.min(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]))  # NaN anywhere makes this NaN
+    with np.errstate(over="ignore", invalid="ignore"):  # huge or non-finite coordinates: refused below
+        d = p[1:] - p[:-1]
+        squared = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]
+    shortest = float(np.min(squared))  # NaN anywhere makes this NaN
     if not shortest > 1e-12:
         if not np.isfinite(p).all():
             raise PathError(f"{name} contains NaN or infinite coordinates")
         raise PathError(f"{name} has repeated consecutive points")
+    longest = float(np.max(squared))
+    if longest > MAX_SPACING**2:
+        raise PathError(f"{name} has points {math.sqrt(longest):.4g} m apart; a path to track needs them at most "
+                        f"{MAX_SPACING:g} m apart")
     return p
 
 

@@ -61,6 +61,8 @@ def gnss_pose(obs: Observation, lever_x: float, utm_zone: int, params: Localizat
     if age > params.max_gnss_age:
         raise ObservationError(f"GNSS data is stale ({age:.2f} s old)")
     ax, ay = fix.utm if fix.utm is not None else fix_to_utm(fix, utm_zone)
+    if not (math.isfinite(ax) and math.isfinite(ay) and math.isfinite(age)):
+        raise ObservationError(f"GNSS position or stamp is not finite ({ax}, {ay}; {age} s old)")
     # the antenna's lever arm removed, then carried forward over the fix's age with the wheel speed
     c, sn = math.cos(yaw), math.sin(yaw)
     step = v * age if age > 0.0 else 0.0
@@ -290,4 +292,7 @@ class DeadReckoning:
         heading = imu.yaw - self.z[2]  # the IMU yaw less its learned bias (what gnss_pose gives)
         course = heading - self.rear_slip_gain * obs.speed * imu.yaw_rate
         step = obs.speed * dt
-        return Pose(self.z[0] + step * math.cos(course), self.z[1] + step * math.sin(course), heading, obs.speed)
+        pose = Pose(self.z[0] + step * math.cos(course), self.z[1] + step * math.sin(course), heading, obs.speed)
+        if not (math.isfinite(pose.x) and math.isfinite(pose.y) and math.isfinite(pose.yaw)):
+            raise ObservationError("no dead-reckoned pose: it is not finite (a non-finite speed, yaw or yaw rate)")
+        return pose

@@ -174,8 +174,9 @@ class PurePursuitVision(PurePursuit):
         if lanes.path is None:
             return SteeringCommand(None, source=self.name, reason="no vision path")
         moved = obs.speed * max(obs.t - lanes.stamp, 0.0) if lanes.stamp is not None else 0.0
-        # the lane pipeline's path: 31 finite points at increasing x, by construction
-        path = lanes.path
+        path = lanes.path  # the lane pipeline's 31 points at increasing x (checked cheaply: any source may send it)
+        if path.ndim != 2 or len(path) < 2 or path.shape[1] != 2 or not np.isfinite(path).all():
+            raise PathError(f"the vision path must be (N >= 2, 2) finite points, got shape {path.shape}")
         return SteeringCommand(self._cycle(path, 0, len(path), obs.speed, 1.0, 0.0, moved, 0.0, 0.0), self.name)
 
 
