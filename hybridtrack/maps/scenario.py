@@ -24,6 +24,8 @@ from hybridtrack.units import kmh_to_mps
 
 GNSS_QUALITIES = (0, 1, 2, 4, 5)  # GGA fix quality: none, GPS, DGPS, RTK fixed, RTK float
 MARKING_WHICH = ("all", "left", "right", "center", "curb_right", "curb_left", "lane")
+MAX_ROAD_LENGTH = 50_000.0  # [m] a scenario's road (0.1 m samples: 500 000 of them)
+MAX_LANES = 8  # per direction
 
 
 @dataclass(frozen=True)
@@ -247,6 +249,9 @@ def _segments(chk: _Checker, road: Any) -> list[Segment]:
             k0 = chk.number(seg, "curvature_start", key, lo=-1.0, hi=1.0)
             k1 = chk.number(seg, "curvature_end", key, lo=-1.0, hi=1.0)
             segs.append(Segment.clothoid(length, k0, k1))
+    total = sum(seg.length for seg in segs)
+    if total > MAX_ROAD_LENGTH:
+        chk.fail("road", f"is {total:.4g} m long; a scenario's road may be at most {MAX_ROAD_LENGTH:g} m")
     return segs
 
 
@@ -254,10 +259,10 @@ def _layout(chk: _Checker, d: Any, key: str) -> LaneLayout:
     extra = {"from", "to"} if key.startswith("layout") else set()
     chk.mapping(d, key, {"width"}, {"same_direction", "opposing", "ego"} | extra)
     width = chk.number(d, "width", key, positive=True, hi=10.0)
-    same = chk.number(d, "same_direction", key, default=1, integer=True)
+    same = chk.number(d, "same_direction", key, default=1, integer=True, hi=MAX_LANES)
     if same < 1:
         chk.fail(f"{key}.same_direction", f"lane count must be at least 1, got {same}")
-    opp = chk.number(d, "opposing", key, default=1, integer=True, nonneg=True)
+    opp = chk.number(d, "opposing", key, default=1, integer=True, nonneg=True, hi=MAX_LANES)
     ego = chk.number(d, "ego", key, default=1, integer=True)
     if not 1 <= ego <= same:
         chk.fail(f"{key}.ego", f"must be between 1 (rightmost) and same_direction ({same}), got {ego}")

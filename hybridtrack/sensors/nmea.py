@@ -117,6 +117,13 @@ def fix_from_gga(msg) -> GnssFix:
         raise NmeaError(f"GGA with a malformed field: {exc}") from exc
     if quality is None:
         raise NmeaError("GGA without a fix quality (truncated sentence?)")
+    # (the XOR checksum lets an even run of one digit through: the fields are range-checked too)
+    if not 0 <= quality <= 9:
+        raise NmeaError(f"GGA fix quality out of range: {quality}")
+    if not (math.isfinite(hdop) and 0.0 <= hdop <= 99.99):
+        raise NmeaError(f"GGA HDOP out of range: {hdop}")
+    if not 0 <= sats <= 999:
+        raise NmeaError(f"GGA satellite count out of range: {sats}")
     lat = lon = None
     if quality != QUALITY_NONE:
         try:

@@ -240,7 +240,8 @@ class DeadReckoning:
 
     def _imu_fresh(self, obs: Observation) -> bool:
         imu = obs.imu
-        return imu is not None and math.isfinite(imu.yaw) and obs.t - imu.stamp <= self.gnss.max_imu_age
+        return (imu is not None and math.isfinite(imu.yaw) and math.isfinite(imu.yaw_rate)
+                and obs.t - imu.stamp <= self.gnss.max_imu_age)
 
     def _predict(self, obs: Observation, course: float) -> None:
         """x += ds cos(c), y += ds sin(c) with c the rear axle's course (IMU yaw less its slip) less

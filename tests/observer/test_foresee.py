@@ -274,3 +274,12 @@ def test_the_dead_reckoned_pose_carries_the_heading_not_the_slipping_course(tmp_
     assert pose.yaw == pytest.approx(yaw - dr.z[2], abs=1e-12)  # the IMU yaw less the learned bias
     slip = V.rear_slip_gain * 10.0 * 0.3
     assert abs(pose.yaw - (yaw - slip)) > 0.5 * slip
+
+
+def test_dead_reckoning_takes_a_non_finite_yaw_rate_as_no_imu_sample(tmp_path):
+    dr, x0, y0, yaw = _started(tmp_path)  # (found by tests/fuzz at 10^4 cases: math domain error)
+    for rate in (math.inf, math.nan):
+        bad = Observation(t=0.05, speed=10.0, gnss=None, imu=ImuSample(stamp=0.05, yaw=yaw, yaw_rate=rate))
+        dr.update(bad, False, False)
+        with pytest.raises(ObservationError, match="no fresh IMU sample"):
+            dr.pose(bad)
