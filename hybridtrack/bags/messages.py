@@ -30,6 +30,7 @@ class Topics:
     imu_rpy: str = "/imu/rpy"
     labels: str = "/camera/lane_labels/compressed"
     image: str = "/camera/image/compressed"
+    camera_info: str = "/camera/camera_info"
     wheel: str = "/vehicle/wheel_speed"
     steering: str = "/vehicle/steering_cmd"
     commands: str = "/hybridtrack/commands"

@@ -37,8 +37,15 @@ PNG = [cv2.IMWRITE_PNG_COMPRESSION, 1, cv2.IMWRITE_PNG_STRATEGY, cv2.IMWRITE_PNG
 JPEG = [cv2.IMWRITE_JPEG_QUALITY, 92]  # a camera image (perception enet): lossy, as camera drivers send it
 POSE_EVERY = 0.05  # [s] truth and tf: 20 Hz
 GPS_PATH_EVERY = 0.5  # [s] the map's path ahead: 2 Hz
+CAMERA_INFO_EVERY = 1.0  # [s]
 VISION_PATH_EVERY = 0.1  # [s] the lane pipeline's path: at most 10 Hz (every frame's is in the label images)
 MARKING_COLOURS = {0: (0.5, 0.5, 0.5, 0.4), 1: (1.0, 1.0, 1.0, 1.0), 2: (1.0, 1.0, 1.0, 0.7), 3: (0.8, 0.8, 0.6, 0.5)}
+
+
+def _quaternion(m: np.ndarray) -> tuple[float, float, float, float]:
+    """(x, y, z, w) of a rotation matrix whose columns are the child frame's axes in the parent's."""
+    w = math.sqrt(max(1.0 + m[0, 0] + m[1, 1] + m[2, 2], 1e-12)) / 2.0
+    return ((m[2, 1] - m[1, 2]) / (4 * w), (m[0, 2] - m[2, 0]) / (4 * w), (m[1, 0] - m[0, 1]) / (4 * w), w)
 
 
 def run_meta(sim) -> dict:
@@ -105,13 +112,13 @@ class MessageRecorder:
         tp = self.topics
         kinds = {tp.nmea: SENTENCE, tp.fix: "sensor_msgs/msg/NavSatFix", tp.imu: "sensor_msgs/msg/Imu",
                  tp.imu_rpy: "geometry_msgs/msg/Vector3Stamped", tp.labels: "sensor_msgs/msg/CompressedImage",
-                 tp.image: "sensor_msgs/msg/CompressedImage",
+                 tp.image: "sensor_msgs/msg/CompressedImage", tp.camera_info: "sensor_msgs/msg/CameraInfo",
                  tp.wheel: "geometry_msgs/msg/TwistStamped", tp.steering: COMMAND, tp.commands: COMMAND,
                  tp.choice: CHOICE, tp.vision_path: "nav_msgs/msg/Path", tp.gps_path: "nav_msgs/msg/Path",
                  tp.map: "visualization_msgs/msg/MarkerArray", tp.tf: "tf2_msgs/msg/TFMessage",
                  tp.truth: "geometry_msgs/msg/PoseStamped", tp.run: "std_msgs/msg/String"}
         if not sim.use_camera:  # no camera in this run: no image topics, so replay names what it lacks
-            del kinds[tp.labels], kinds[tp.image], kinds[tp.vision_path]
+            del kinds[tp.labels], kinds[tp.image], kinds[tp.vision_path], kinds[tp.camera_info]
         elif sim.perception == "enet":  # camera images, not label images
             del kinds[tp.labels]
         else:
@@ -122,11 +129,12 @@ class MessageRecorder:
         self.sim = sim
         self.origin = (float(sim.hdmap.route.x[0]), float(sim.hdmap.route.y[0]))  # the map frame's (0, 0) in UTM
         self.camera = CameraModel.from_vehicle(sim.vehicle)
+        self._optical = _quaternion(self.camera.R.T)  # the camera's axes in base_link: x right, y down, z ahead
         self.reader = NmeaReader()
         self.pool = ThreadPoolExecutor(1)  # PNG encoding releases the GIL: it runs beside the simulation
         self.frames: list = []  # (arrival, exposure, future) in arrival order
         self.last_lanes = None
-        self.next_pose = self.next_gps_path = self.next_vision = 0.0
+        self.next_pose = self.next_gps_path = self.next_vision = self.next_info = 0.0
         self.last_steer = math.nan
         self._write(tp.run, 0.0, new(self.store, "std_msgs/msg/String", data=json.dumps(run_meta(sim))))
         self._write(tp.map, 0.0, self._map_markers(sim.hdmap))
@@ -185,6 +193,9 @@ class MessageRecorder:
         if t + 1e-9 >= self.next_pose:
             self.next_pose += POSE_EVERY
             self._pose(t, state)
+            if sim.use_camera and t + 1e-9 >= self.next_info:  # the lens, for Foxglove's 3D and image panels
+                self.next_info += CAMERA_INFO_EVERY
+                self._write(tp.camera_info, t, self._camera_info(t))
         if t + 1e-9 >= self.next_gps_path:
             self.next_gps_path += GPS_PATH_EVERY
             self._raw(tp.gps_path, t, self._path(sim.hdmap.global_path(sim.s_hint), t, MAP_FRAME, self.origin))
@@ -234,11 +245,20 @@ class MessageRecorder:
         x, y = state.x - self.origin[0], state.y - self.origin[1]
         qz, qw = math.sin(state.yaw / 2), math.cos(state.yaw / 2)
         self._raw(self.topics.truth, t, Cdr().header(t, MAP_FRAME).floats(x, y, 0.0, 0.0, 0.0, qz, qw))
-        cam = self.camera  # on the car, an optical frame: z forward, x right, y down
+        cam = self.camera  # on the car, pitched down: an optical frame (z forward, x right, y down)
         self._raw(self.topics.tf, t, Cdr().count(3).header(t, MAP_FRAME).string(BASE_FRAME)
                   .floats(x, y, 0.0, 0.0, 0.0, qz, qw).header(t, BASE_FRAME).string(CAMERA_FRAME)
-                  .floats(cam.x, cam.y, cam.height_m, -0.5, 0.5, -0.5, 0.5).header(t, BASE_FRAME).string("gnss")
+                  .floats(cam.x, cam.y, cam.height_m, *self._optical).header(t, BASE_FRAME).string("gnss")
                   .floats(self.sim.vehicle.gnss_x, 0.0, 1.5, 0.0, 0.0, 0.0, 1.0))  # the antenna, on the roof
+
+    def _camera_info(self, t: float):
+        st, cam = self.store, self.camera
+        k = np.asarray(cam.K, dtype=float)
+        p = np.zeros(12)
+        p[[0, 1, 2, 4, 5, 6, 10]] = [k[0, 0], k[0, 1], k[0, 2], k[1, 0], k[1, 1], k[1, 2], 1.0]
+        return new(st, "sensor_msgs/msg/CameraInfo", header=header(st, t, CAMERA_FRAME), height=cam.height,
+                   width=cam.width, distortion_model="plumb_bob", d=np.zeros(5), k=k.ravel(), r=np.eye(3).ravel(),
+                   p=p)
 
     @staticmethod
     def _path(points: np.ndarray, t: float, frame: str, origin: tuple[float, float]) -> Cdr:

@@ -37,6 +37,7 @@ def test_a_recorded_drive_replays_to_the_shadow_commands_bit_for_bit(tmp_path):
         assert np.array_equal(sim.t, rep.t), name
         assert np.array_equal(sim.steer, np.asarray(rep.steer), equal_nan=True), name
     assert not any(out.counts.values()) and not out.errors
+    assert {"/camera/camera_info", "/tf", "/map/lanes", "/hybridtrack/observer"} <= set(out.topics)
     hybrid = out.switches["hybrid"]
     assert hybrid and {"t", "from", "to", "why"} <= set(hybrid[0])
 
@@ -71,6 +72,19 @@ def test_bench_records_one_bag_per_drive(tmp_path):
     run_bench(["straight"], ["reference", "pp-gps"], seed=1, workers=1, record=tmp_path)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["straight_pp-gps_seed1", "straight_reference_seed1"]
     assert replay(tmp_path / "straight_pp-gps_seed1").rmse_steer_deg("pp-gps") == 0.0
+
+
+def test_the_camera_frame_in_tf_is_the_camera_models_rotation():
+    from hybridtrack.bags.recorder import _quaternion
+    from hybridtrack.sensors.camera import CameraModel
+    from hybridtrack.vehicle import IONIQ_ELECTRIC_2020 as CAR
+
+    cam = CameraModel.from_vehicle(CAR)
+    x, y, z, w = _quaternion(cam.R.T)
+    m = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                  [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                  [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    assert np.allclose(m.T, cam.R, atol=1e-12) and math.isclose(x * x + y * y + z * z + w * w, 1.0)
 
 
 def test_the_fast_cdr_writer_gives_rosbags_bytes():
