@@ -75,6 +75,7 @@ class LaneletMap:
     centred: set[int] = field(default_factory=set)  # lanelet ids with a centre line of their own in the file
     _graph: object = None
     _rules: object = None
+    _rings: dict = field(default_factory=dict)  # lanelet id -> on a ring (see _on_ring), found once
 
     @property
     def rules(self):
@@ -456,9 +457,8 @@ def _on_ring(m: LaneletMap, ll, max_lanelets: int = 16, max_length: float = 400.
     """Whether the lanelet lies on a roundabout's ring: following successors leads back to it
     within ``max_lanelets`` lanelets and ``max_length`` metres, turning one full circle on the
     way (a map without a roundabout element still draws its ring as such a loop)."""
-    cache = m.__dict__.setdefault("_rings", {})
-    if ll.id in cache:
-        return cache[ll.id]
+    if ll.id in m._rings:
+        return m._rings[ll.id]
     graph, zero = m.graph, (0.0, 0.0)
 
     def turn_and_length(lanelet):
@@ -467,12 +467,13 @@ def _on_ring(m: LaneletMap, ll, max_lanelets: int = 16, max_length: float = 400.
         return float(h[-1] - h[0]), float(_arc(c)[-1]), float(h[0]), float(h[-1])
 
     start = turn_and_length(ll)
-    stack = [(nxt, start[0] + float(wrap_angle(turn_and_length(nxt)[2] - start[3])), start[1], 1, start[3])
+    # (lanelet, heading turned before it, length before it, depth)
+    stack = [(nxt, start[0] + float(wrap_angle(turn_and_length(nxt)[2] - start[3])), start[1], 1)
              for nxt in graph.following(ll)]
     found = False
     while stack and not found:
-        here, turned, length, depth, _ = stack.pop()
-        t, n, h0, h1 = turn_and_length(here)
+        here, turned, length, depth = stack.pop()
+        t, n, _, h1 = turn_and_length(here)
         if here.id == ll.id:
             found = abs(abs(turned) - 2 * math.pi) < math.radians(60.0)
             continue
@@ -480,8 +481,8 @@ def _on_ring(m: LaneletMap, ll, max_lanelets: int = 16, max_length: float = 400.
         if depth >= max_lanelets or length > max_length:
             continue
         for nxt in graph.following(here):
-            stack.append((nxt, turned + float(wrap_angle(turn_and_length(nxt)[2] - h1)), length, depth + 1, h1))
-    cache[ll.id] = found
+            stack.append((nxt, turned + float(wrap_angle(turn_and_length(nxt)[2] - h1)), length, depth + 1))
+    m._rings[ll.id] = found
     return found
 
 
