@@ -198,7 +198,6 @@ def test_a_real_nmea_log_replays_as_a_gnss_reliability_timeline(tmp_path):
 def test_other_topic_names_a_crashed_drive_and_two_roads_of_one_name(tmp_path):
     import dataclasses
 
-    from hybridtrack.bags.messages import Topics
     from hybridtrack.bags.recorder import BagSink, MessageRecorder
     from hybridtrack.errors import PluginError
     from hybridtrack.trackers import SteeringCommand
@@ -212,7 +211,6 @@ def test_other_topic_names_a_crashed_drive_and_two_roads_of_one_name(tmp_path):
     assert replay(tmp_path / "theirs", ["pp-gps"], topics=theirs).rmse_steer_deg("pp-gps") == 0.0
     with pytest.raises(BagError, match=r"/sensing/imu \(nmea\) is sensor_msgs/msg/Imu"):
         replay(tmp_path / "theirs", ["pp-gps"], topics=dataclasses.replace(theirs, nmea="/sensing/imu"))
-    assert isinstance(Topics(), Topics)
     navsat = replay(tmp_path / "theirs", ["pp-gps"], topics=dataclasses.replace(theirs, nmea="/none"))
     steer = np.asarray(navsat.traces["pp-gps"].steer)  # GNSS from sensor_msgs/NavSatFix when there is no NMEA
     assert np.isfinite(steer[10:]).all() and np.degrees(np.nanmax(np.abs(steer))) < 5.0
