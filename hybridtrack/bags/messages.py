@@ -7,8 +7,11 @@ receiver's sentences. Their definitions travel inside every MCAP file, so any re
 
 from __future__ import annotations
 
+import functools
 import struct
 from dataclasses import dataclass
+
+import numpy as np
 
 SENTENCE = "nmea_msgs/msg/Sentence"
 COMMAND = "hybridtrack_msgs/msg/SteeringCommand"
@@ -47,8 +50,10 @@ TOPICS = Topics()
 MAP_FRAME, BASE_FRAME, CAMERA_FRAME = "map", "base_link", "camera"
 
 
+@functools.cache
 def typestore():
-    """rosbags' ROS 2 Humble type store with our three types registered."""
+    """rosbags' ROS 2 Humble type store with our three types registered (one per process: it
+    compiles each type's serializer on first use)."""
     try:
         from rosbags.typesys import Stores, get_types_from_msg, get_typestore
     except ImportError as exc:
@@ -92,8 +97,6 @@ _DEFAULTS: dict = {}
 
 def _defaults(store, typename: str) -> list:
     """Per field of the type: (name, a callable that makes its zero value)."""
-    import numpy as np
-
     out = []
     for name, (kind, spec) in store.fielddefs[typename][1]:
         if kind.name == "NAME":
@@ -113,8 +116,9 @@ def _defaults(store, typename: str) -> list:
 
 class Cdr:
     """A little-endian CDR writer for the messages written every tick (the vehicle bus, the IMU,
-    the trackers' commands): rosbags' generic serializer costs ~40 us a message, this ~3 us, with
-    the same bytes (tests/bags). Fields are appended in their definition's order."""
+    the trackers' commands, the receiver's sentences): rosbags' generic serializer costs ~40 us a
+    message, this a few, with the same bytes (tests/bags). Fields are appended in their
+    definition's order."""
 
     __slots__ = ("buf",)
 
@@ -122,20 +126,20 @@ class Cdr:
         self.buf = bytearray(b"\x00\x01\x00\x00")  # CDR little-endian encapsulation
 
     def _align(self, n: int) -> None:
-        pad = (-(len(self.buf) - 4)) % n
+        pad = -(len(self.buf) - 4) % n
         if pad:
-            self.buf += b"\x00" * pad
+            self.buf += _ZEROS[pad]
 
     def header(self, t: float, frame: str) -> Cdr:
         ns = round(t * 1e9)
         self._align(4)
         self.buf += _STRUCT_II.pack(ns // 1_000_000_000, ns % 1_000_000_000)
-        return self.string(frame)
+        self.buf += _encoded(frame)
+        return self
 
     def string(self, text: str) -> Cdr:
-        data = text.encode() + b"\x00"
         self._align(4)
-        self.buf += _STRUCT_I.pack(len(data)) + data
+        self.buf += _encoded(text)
         return self
 
     def count(self, n: int) -> Cdr:  # a sequence's length
@@ -143,19 +147,81 @@ class Cdr:
         self.buf += _STRUCT_I.pack(n)
         return self
 
-    def boolean(self, value: bool) -> Cdr:
-        self.buf += b"\x01" if value else b"\x00"
+    def boolean(self, *values: bool) -> Cdr:
+        self.buf += bytes(bool(v) for v in values)
         return self
 
     def floats(self, *values: float) -> Cdr:
         self._align(8)
-        self.buf += struct.pack(f"<{len(values)}d", *values)
+        packer = _FLOATS.get(len(values))
+        if packer is None:
+            packer = _FLOATS[len(values)] = struct.Struct(f"<{len(values)}d")
+        self.buf += packer.pack(*values)
+        return self
+
+    def scalar(self, code: str, value) -> Cdr:
+        """One integer field: ``code`` as in ``struct`` (b int8, B uint8, H uint16, i int32 ...)."""
+        size = struct.calcsize(code)
+        self._align(size)
+        self.buf += struct.pack("<" + code, value)
+        return self
+
+    def poses(self, t: float, frame: str, xy: np.ndarray) -> Cdr:
+        """A PoseStamped sequence (nav_msgs/Path's poses) at the points ``xy``, yaw 0, all stamped
+        ``t`` in ``frame``: the first through the writer, the others (each of one layout, eight-byte
+        aligned) as rows of one array."""
+        n = len(xy)
+        self.count(n)
+        if n == 0:
+            return self
+        self.header(t, frame).floats(float(xy[0, 0]), float(xy[0, 1]), 0.0, 0.0, 0.0, 0.0, 1.0)
+        if n > 1:  # here the body is eight-byte aligned (it ends in a float64), as at a fresh writer's start
+            row_bytes = Cdr().header(t, frame).floats(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0).bytes()[4:]
+            rows = np.frombuffer(row_bytes * (n - 1), dtype=np.uint8).reshape(n - 1, len(row_bytes)).copy()
+            values = rows[:, len(row_bytes) - 56 :].view(np.float64)
+            values[:, 0], values[:, 1] = xy[1:, 0], xy[1:, 1]
+            self.buf += rows.tobytes()
+        return self
+
+    def octets(self, data: bytes) -> Cdr:  # a uint8[] sequence
+        self._align(4)
+        self.buf += _STRUCT_I.pack(len(data))
+        self.buf += data
         return self
 
     def bytes(self) -> bytes:
         return bytes(self.buf)
 
 
+def stamped(t: float, frame: str, *values: float) -> bytes:
+    """The CDR bytes of a message that is a Header and float64s (an IMU sample, a twist, a pose
+    stamped), in one pack: the same bytes as ``Cdr().header(t, frame).floats(*values)``."""
+    key = (frame, len(values))
+    packer = _STAMPED.get(key)
+    if packer is None:
+        name = frame.encode() + b"\x00"
+        pad = -(12 + len(name)) % 8
+        packer = _STAMPED[key] = struct.Struct(f"<4siII{len(name)}s{pad}x{len(values)}d"), name
+    ns = round(t * 1e9)
+    return packer[0].pack(b"\x00\x01\x00\x00", ns // 1_000_000_000, ns % 1_000_000_000, len(packer[1]), packer[1],
+                          *values)
+
+
+def _encoded(text: str) -> bytes:
+    """A CDR string: its length with the NUL, the UTF-8 bytes, the NUL (the short ones cached:
+    frame ids, tracker names)."""
+    out = _STRINGS.get(text)
+    if out is None:
+        data = text.encode() + b"\x00"
+        out = _STRUCT_I.pack(len(data)) + data
+        if len(text) <= 64 and len(_STRINGS) < 4096:
+            _STRINGS[text] = out
+    return out
+
+
 _STRUCT_II = struct.Struct("<iI")
 _STRUCT_I = struct.Struct("<I")
-
+_FLOATS: dict[int, struct.Struct] = {}
+_STRINGS: dict[str, bytes] = {}
+_STAMPED: dict[tuple[str, int], tuple[struct.Struct, bytes]] = {}
+_ZEROS = [b"\x00" * n for n in range(8)]

@@ -6,7 +6,6 @@ from __future__ import annotations
 import json
 import math
 import shutil
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import cv2
@@ -24,21 +23,20 @@ from hybridtrack.bags.messages import (
     Topics,
     header,
     new,
+    stamped,
     typestore,
 )
+from hybridtrack.bags.png import encode_png
 from hybridtrack.errors import HybridtrackError
 from hybridtrack.maps.geometry import SAMPLE_SPACING
 from hybridtrack.sensors.camera import CameraModel
-from hybridtrack.sensors.nmea import NmeaReader
 
-# lossless PNG of a label image: run-length coding, no row filter (1.4 ms a frame against 5 ms with the defaults)
-PNG = [cv2.IMWRITE_PNG_COMPRESSION, 1, cv2.IMWRITE_PNG_STRATEGY, cv2.IMWRITE_PNG_STRATEGY_RLE,
-       cv2.IMWRITE_PNG_FILTER, cv2.IMWRITE_PNG_FILTER_NONE]
 JPEG = [cv2.IMWRITE_JPEG_QUALITY, 92]  # a camera image (perception enet): lossy, as camera drivers send it
 POSE_EVERY = 0.05  # [s] truth and tf: 20 Hz
 GPS_PATH_EVERY = 0.5  # [s] the map's path ahead: 2 Hz
 CAMERA_INFO_EVERY = 1.0  # [s]
 VISION_PATH_EVERY = 0.1  # [s] the lane pipeline's path: at most 10 Hz (every frame's is in the label images)
+_ZEROS9 = (0.0,) * 9
 MARKING_COLOURS = {0: (0.5, 0.5, 0.5, 0.4), 1: (1.0, 1.0, 1.0, 1.0), 2: (1.0, 1.0, 1.0, 0.7), 3: (0.8, 0.8, 0.6, 0.5)}
 
 
@@ -46,6 +44,13 @@ def _quaternion(m: np.ndarray) -> tuple[float, float, float, float]:
     """(x, y, z, w) of a rotation matrix whose columns are the child frame's axes in the parent's."""
     w = math.sqrt(max(1.0 + m[0, 0] + m[1, 1] + m[2, 2], 1e-12)) / 2.0
     return ((m[2, 1] - m[1, 2]) / (4 * w), (m[0, 2] - m[2, 0]) / (4 * w), (m[1, 0] - m[0, 1]) / (4 * w), w)
+
+
+def _jpeg(image: np.ndarray) -> bytes:
+    ok, data = cv2.imencode(".jpg", image, JPEG)
+    if not ok:
+        raise HybridtrackError(f"a camera image of shape {image.shape} could not be encoded as JPEG")
+    return data.tobytes()
 
 
 def run_meta(sim) -> dict:
@@ -130,9 +135,7 @@ class MessageRecorder:
         self.origin = (float(sim.hdmap.route.x[0]), float(sim.hdmap.route.y[0]))  # the map frame's (0, 0) in UTM
         self.camera = CameraModel.from_vehicle(sim.vehicle)
         self._optical = _quaternion(self.camera.R.T)  # the camera's axes in base_link: x right, y down, z ahead
-        self.reader = NmeaReader()
-        self.pool = ThreadPoolExecutor(1)  # PNG encoding releases the GIL: it runs beside the simulation
-        self.frames: list = []  # (arrival, exposure, future) in arrival order
+        self.frames: list = []  # (arrival, exposure, topic, format, encoded image) in arrival order
         self.last_lanes = None
         self.next_pose = self.next_gps_path = self.next_vision = self.next_info = 0.0
         self.last_steer = math.nan
@@ -141,38 +144,32 @@ class MessageRecorder:
 
     def frame(self, arrival: float, frame) -> None:
         if frame.labels is None:  # a camera image (perception enet): JPEG, as a camera driver sends it
-            self.frames.append((arrival, frame.stamp, self.topics.image, "jpeg",
-                                self.pool.submit(cv2.imencode, ".jpg", frame.image, JPEG)))
-            return
-        image = frame.labels.copy()  # the simulator draws the next frame into the same buffer
-        self.frames.append((arrival, frame.stamp, self.topics.labels, "png",
-                            self.pool.submit(cv2.imencode, ".png", image, PNG)))
+            topic, fmt, data = self.topics.image, "jpeg", _jpeg(frame.image)
+        else:  # a label image: lossless, 0.15 ms a frame (png.py)
+            topic, fmt, data = self.topics.labels, "png", encode_png(frame.labels)
+        self.frames.append((arrival, frame.stamp, topic, fmt, data))  # written when it arrives
 
     def imu(self, t: float, sample) -> None:
-        yaw, zeros = sample.yaw, (0.0,) * 9
-        self._raw(self.topics.imu, t, Cdr().header(sample.stamp, BASE_FRAME)
-                  .floats(0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)).floats(*zeros)
-                  .floats(0.0, 0.0, sample.yaw_rate).floats(*zeros).floats(0.0, 0.0, 0.0).floats(-1.0, *zeros[1:]))
-        # (covariance[0] = -1: no linear acceleration in this message, as sensor_msgs/Imu defines)
-        self._raw(self.topics.imu_rpy, t, Cdr().header(sample.stamp, BASE_FRAME).floats(0.0, 0.0, yaw))
+        yaw = sample.yaw  # orientation, its covariance, angular velocity, its covariance, linear acceleration, its
+        # covariance (element 0 = -1: no linear acceleration in this message, as sensor_msgs/Imu defines)
+        self._send(self.topics.imu, t, stamped(
+            sample.stamp, BASE_FRAME, 0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2), *_ZEROS9, 0.0, 0.0,
+            sample.yaw_rate, *_ZEROS9, 0.0, 0.0, 0.0, -1.0, *_ZEROS9[1:]))
+        self._send(self.topics.imu_rpy, t, stamped(sample.stamp, BASE_FRAME, 0.0, 0.0, yaw))
 
-    def nmea(self, t: float, line: str) -> None:
-        st = self.store
-        self._write(self.topics.nmea, t, new(st, SENTENCE, header=header(st, t, "gnss"), sentence=line))
-        fix = self.reader.feed(line)
-        if fix is not None and fix.has_position:
+    def nmea(self, t: float, line: str, fix) -> None:
+        tp = self.topics
+        self._raw(tp.nmea, t, Cdr().header(t, "gnss").string(line))
+        if fix is not None and fix.has_position:  # the fix the vehicle's GNSS driver read from it
             code = {0: -1, 1: 0, 2: 1}.get(fix.quality, 2)  # RTK (fixed or float) as GBAS: NavSatStatus has no finer
-            status = new(st, "sensor_msgs/msg/NavSatStatus", status=code, service=1)
             var = (fix.hdop * 1.5) ** 2 if fix.hdop is not None else 0.0
-            self._write(self.topics.fix, t, new(st, "sensor_msgs/msg/NavSatFix", header=header(st, t, "gnss"),
-                                                status=status, latitude=fix.lat, longitude=fix.lon,
-                                                position_covariance=np.array([var, 0, 0, 0, var, 0, 0, 0, 4 * var]),
-                                                position_covariance_type=1))
+            self._raw(tp.fix, t, Cdr().header(t, "gnss").scalar("b", code).scalar("H", 1)
+                      .floats(fix.lat, fix.lon, 0.0, var, 0.0, 0.0, 0.0, var, 0.0, 0.0, 0.0, 4 * var).scalar("B", 1))
 
     def control(self, t: float, wheel: float, state, commands: dict) -> None:
-        st, tp, sim = self.store, self.topics, self.sim
+        tp, sim = self.topics, self.sim
         self._flush(t)
-        self._raw(tp.wheel, t, Cdr().header(t, BASE_FRAME).floats(wheel, 0.0, 0.0, 0.0, 0.0, 0.0))
+        self._send(tp.wheel, t, stamped(t, BASE_FRAME, wheel, 0.0, 0.0, 0.0, 0.0, 0.0))
         steer = float(sim.steer_cmd)
         if steer != self.last_steer or sim.label[id(sim.driver)] in commands:  # at the driver's rate, or a change
             self.last_steer = steer
@@ -183,8 +180,8 @@ class MessageRecorder:
         driver = sim.driver
         if sim.label[id(driver)] in commands and getattr(driver, "signals", None) is not None:
             gps, complex_road, lanes = driver.signals
-            self._write(tp.choice, t, new(st, CHOICE, header=header(st, t, BASE_FRAME), active=driver.active or "",
-                                          gps_reliable=gps, complex_road=complex_road, lane_reliable=lanes))
+            self._raw(tp.choice, t, Cdr().header(t, BASE_FRAME).string(driver.active or "")
+                      .boolean(gps, complex_road, lanes))
         lanes = sim.latest_lanes
         fresh = lanes is not None and lanes is not self.last_lanes and lanes.path is not None
         if fresh and t + 1e-9 >= self.next_vision:
@@ -204,7 +201,6 @@ class MessageRecorder:
         if not self.open:
             return
         self._flush(math.inf)
-        self.pool.shutdown()
         for sink in self.sinks:
             sink.close()
         self.open = False
@@ -228,23 +224,15 @@ class MessageRecorder:
         self.count += 1
 
     def _flush(self, t: float) -> None:
-        """Write the label images encoded so far (at their arrival times; one still being encoded
-        waits unless it is a second old), so the encoding runs beside the simulation."""
-        st = self.store
-        while self.frames and self.frames[0][0] <= t + 1e-9 and (self.frames[0][-1].done()
-                                                                 or self.frames[0][0] < t - 1.0):
-            arrival, exposure, topic, fmt, future = self.frames.pop(0)
-            ok, data = future.result()
-            if not ok:
-                raise HybridtrackError(f"the camera frame of t = {exposure:.2f} s could not be encoded")
-            self._write(topic, arrival, new(st, "sensor_msgs/msg/CompressedImage",
-                                            header=header(st, exposure, CAMERA_FRAME), format=fmt,
-                                            data=np.frombuffer(data.tobytes(), dtype=np.uint8)))
+        """Write the camera frames that have arrived by ``t`` (at their arrival times)."""
+        while self.frames and self.frames[0][0] <= t + 1e-9:
+            arrival, exposure, topic, fmt, data = self.frames.pop(0)
+            self._raw(topic, arrival, Cdr().header(exposure, CAMERA_FRAME).string(fmt).octets(data))
 
     def _pose(self, t: float, state) -> None:
         x, y = state.x - self.origin[0], state.y - self.origin[1]
         qz, qw = math.sin(state.yaw / 2), math.cos(state.yaw / 2)
-        self._raw(self.topics.truth, t, Cdr().header(t, MAP_FRAME).floats(x, y, 0.0, 0.0, 0.0, qz, qw))
+        self._send(self.topics.truth, t, stamped(t, MAP_FRAME, x, y, 0.0, 0.0, 0.0, qz, qw))
         cam = self.camera  # on the car, pitched down: an optical frame (z forward, x right, y down)
         self._raw(self.topics.tf, t, Cdr().count(3).header(t, MAP_FRAME).string(BASE_FRAME)
                   .floats(x, y, 0.0, 0.0, 0.0, qz, qw).header(t, BASE_FRAME).string(CAMERA_FRAME)
@@ -262,10 +250,8 @@ class MessageRecorder:
 
     @staticmethod
     def _path(points: np.ndarray, t: float, frame: str, origin: tuple[float, float]) -> Cdr:
-        cdr = Cdr().header(t, frame).count(len(points))
-        for px, py in points:
-            cdr.header(t, frame).floats(float(px) - origin[0], float(py) - origin[1], 0.0, 0.0, 0.0, 0.0, 1.0)
-        return cdr
+        xy = np.asarray(points, dtype=float) - np.asarray(origin)
+        return Cdr().header(t, frame).poses(t, frame, xy)
 
     def _map_markers(self, hdmap):
         st = self.store

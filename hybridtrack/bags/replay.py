@@ -10,6 +10,7 @@ as that run's shadow mode, bit for bit.
 
 from __future__ import annotations
 
+import contextlib
 import math
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
@@ -18,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from hybridtrack.bags.messages import TOPICS, Topics, seconds
+from hybridtrack.bags.png import decode_png
 from hybridtrack.errors import HybridtrackError
 from hybridtrack.geo import fix_to_utm
 from hybridtrack.sensors.gnss import sim_time_of
@@ -125,38 +127,43 @@ def _reader(path: Path):
     return AnyReader([path])
 
 
-def _open(path: Path, topics: Topics) -> tuple[dict[str, str], dict]:
-    """The bag's topics with their types, and its run record (empty for a bag of another stack)."""
+def _open(path: Path, topics: Topics):
+    """The bag opened (its reader, to be closed), its topics with their types, and its run record
+    (empty for a bag of another stack)."""
     import json
 
     if not path.exists():
         raise BagError(f"bag {path}: no such file or folder")
+    reader = None
     try:
-        with _reader(path) as reader:
-            types = {c.topic: c.msgtype for c in reader.connections}
-            meta = {}
-            runs = [c for c in reader.connections if c.topic == topics.run and c.msgtype == EXPECTED["run"]]
-            for conn, _, raw in reader.messages(connections=runs) if runs else ():  # (no list: every topic)
-                meta = json.loads(reader.deserialize(raw, conn.msgtype).data)
-                break
-    except HybridtrackError:
-        raise
+        reader = _reader(path)
+        reader.open()
+        types = {c.topic: c.msgtype for c in reader.connections}
+        meta = {}
+        runs = [c for c in reader.connections if c.topic == topics.run and c.msgtype == EXPECTED["run"]]
+        for conn, _, raw in reader.messages(connections=runs) if runs else ():  # (no list: every topic)
+            meta = json.loads(reader.deserialize(raw, conn.msgtype).data)
+            break
     except Exception as exc:  # noqa: BLE001 - rosbags' errors for a truncated or foreign file vary
+        if reader is not None:
+            with contextlib.suppress(Exception):  # (not open, when opening failed)
+                reader.close()
+        if isinstance(exc, HybridtrackError):
+            raise
         raise BagError(f"bag {path}: cannot be read ({type(exc).__name__}: {exc})") from exc
     if not types:
+        reader.close()
         raise BagError(f"bag {path}: it has no topics")
-    return types, meta
+    return reader, types, meta
 
 
-def _read(path: Path, topics: Topics, wanted: set[str]) -> list:
+def _read(path: Path, reader, topics: Topics, wanted: set[str]) -> list:
     events = []
     try:
-        with _reader(path) as reader:
-            conns = [c for c in reader.connections if c.topic in wanted]
-            rank = {topics.wheel: BUS, topics.steering: DRIVEN}
-            for seq, (conn, ts, raw) in enumerate(reader.messages(connections=conns)):
-                events.append((ts, rank.get(conn.topic, SENSOR), seq, conn.topic,
-                               reader.deserialize(raw, conn.msgtype)))
+        conns = [c for c in reader.connections if c.topic in wanted]
+        rank = {topics.wheel: BUS, topics.steering: DRIVEN}
+        for seq, (conn, ts, raw) in enumerate(reader.messages(connections=conns)):
+            events.append((ts, rank.get(conn.topic, SENSOR), seq, conn.topic, reader.deserialize(raw, conn.msgtype)))
     except Exception as exc:  # noqa: BLE001
         raise BagError(f"bag {path}: cannot be read ({type(exc).__name__}: {exc})") from exc
     events.sort(key=lambda e: (e[0], e[1], e[2]))
@@ -205,41 +212,44 @@ def replay(bag: str | Path, trackers: list[str] | None = None, scenario=None, pe
     from hybridtrack.trackers.registry import make_tracker, resolve
 
     path = Path(bag)
-    types, meta = _open(path, topics)
-    if scenario is None:
-        scenario = scenario_of(meta)
-    elif not isinstance(scenario, Scenario):
-        scenario = load_scenario(scenario)
-    names = trackers or [n for n in [meta.get("tracker"), *meta.get("shadows", [])] if n and n != "reference"]
-    if not names:
-        raise BagError(f"bag {path}: name the trackers to replay (--tracker)")
-    if "reference" in names:
-        raise BagError("the reference driver reads the true state, which a recorded drive does not have")
-    for n in names:
-        resolve(n)
-    hdmap = scenario.hdmap if scenario is not None else None
-    built = {n: make_tracker(n, vehicle, hdmap) for n in names}
-    needs = set().union(*(t.needs for t in built.values()))
-    found = sorted(types)
-    gnss_key = "nmea" if topics.nmea in types or topics.fix not in types else "fix"  # NMEA, else NavSatFix
-    camera_key = "image" if perception == "enet" else "labels"  # camera images through ENet-SAD, or labels
-    keys = ["wheel", "steering"] + ([gnss_key] if "gnss" in needs else []) + (["imu", "imu_rpy"] if "imu" in needs
-                                                                               else []) \
-        + ([camera_key] if "camera" in needs else [])
-    by_topic: dict[str, str] = {}
-    for key in keys:
-        topic = getattr(topics, key)
-        if topic in by_topic:
-            raise BagError(f"topics {by_topic[topic]} and {key} are both {topic}")
-        by_topic[topic] = key
-        if topic in types and types[topic] != EXPECTED[key]:
-            raise BagError(f"bag {path}: {topic} ({key}) is {types[topic]}, not {EXPECTED[key]}")
-    required = {getattr(topics, k) for k in keys if k not in ("steering", "imu_rpy")}
-    missing = sorted(required - set(types))
-    if missing:
-        raise BagError(f"bag {path} lacks {', '.join(missing)} (needed by {', '.join(names)}); "
-                       f"its topics: {', '.join(found)}")
-    events = _read(path, topics, set(by_topic))
+    reader, types, meta = _open(path, topics)
+    try:  # (one reader: opening a bag parses its type definitions)
+        if scenario is None:
+            scenario = scenario_of(meta)
+        elif not isinstance(scenario, Scenario):
+            scenario = load_scenario(scenario)
+        names = trackers or [n for n in [meta.get("tracker"), *meta.get("shadows", [])] if n and n != "reference"]
+        if not names:
+            raise BagError(f"bag {path}: name the trackers to replay (--tracker)")
+        if "reference" in names:
+            raise BagError("the reference driver reads the true state, which a recorded drive does not have")
+        for n in names:
+            resolve(n)
+        hdmap = scenario.hdmap if scenario is not None else None
+        built = {n: make_tracker(n, vehicle, hdmap) for n in names}
+        needs = set().union(*(t.needs for t in built.values()))
+        found = sorted(types)
+        gnss_key = "nmea" if topics.nmea in types or topics.fix not in types else "fix"  # NMEA, else NavSatFix
+        camera_key = "image" if perception == "enet" else "labels"  # camera images through ENet-SAD, or labels
+        keys = ["wheel", "steering"] + ([gnss_key] if "gnss" in needs else []) + (["imu", "imu_rpy"] if "imu" in needs
+                                                                                   else []) \
+            + ([camera_key] if "camera" in needs else [])
+        by_topic: dict[str, str] = {}
+        for key in keys:
+            topic = getattr(topics, key)
+            if topic in by_topic:
+                raise BagError(f"topics {by_topic[topic]} and {key} are both {topic}")
+            by_topic[topic] = key
+            if topic in types and types[topic] != EXPECTED[key]:
+                raise BagError(f"bag {path}: {topic} ({key}) is {types[topic]}, not {EXPECTED[key]}")
+        required = {getattr(topics, k) for k in keys if k not in ("steering", "imu_rpy")}
+        missing = sorted(required - set(types))
+        if missing:
+            raise BagError(f"bag {path} lacks {', '.join(missing)} (needed by {', '.join(names)}); "
+                           f"its topics: {', '.join(found)}")
+        events = _read(path, reader, topics, set(by_topic))
+    finally:
+        reader.close()
     camera = getattr(topics, camera_key)
 
     simulated = meta.get("recorder") == "hybridtrack sim"
@@ -270,18 +280,24 @@ def replay(bag: str | Path, trackers: list[str] | None = None, scenario=None, pe
 
     from hybridtrack.sensors.camera import LaneFrame
 
-    # the label images are decoded one thread ahead of their use (cv2 releases the GIL), a few at a time
+    # our recorder's label images decode in 0.1 ms (png.py); any other image is decoded one thread ahead
+    # of its use (cv2 releases the GIL, and needs 1-2 ms a frame), a few at a time
     images = [k for k, e in enumerate(events) if e[3] == camera]
     pool, decoded, ahead = ThreadPoolExecutor(DECODERS), {}, 0
 
     def decode(k: int):
+        data = bytes(events[k][4].data)
+        if perception != "enet" and (img := decode_png(data)) is not None:
+            return img
         try:
-            img = cv2.imdecode(np.frombuffer(bytes(events[k][4].data), np.uint8),
+            img = cv2.imdecode(np.frombuffer(data, np.uint8),
                                cv2.IMREAD_COLOR if perception == "enet" else cv2.IMREAD_UNCHANGED)
         except cv2.error:
             return None
         shape_ok = img is not None and (img.ndim == 3 if perception == "enet" else img.ndim == 2)
         return img if shape_ok else None  # a wrong kind of image is an undecodable one
+
+    ours = perception != "enet" and bool(images) and decode_png(bytes(events[images[0]][4].data)) is not None
 
     for k, (ts, _, _, topic, msg) in enumerate(events):
         t = clock(ts * 1e-9)
@@ -314,10 +330,13 @@ def replay(bag: str | Path, trackers: list[str] | None = None, scenario=None, pe
             if rate is not None:
                 latest_imu = ImuSample(stamp=clock(seconds(msg.header.stamp)), yaw=msg.vector.z, yaw_rate=rate)
         elif key == camera_key:
-            while ahead < len(images) and len(decoded) < DECODE_AHEAD:
-                decoded[images[ahead]] = pool.submit(decode, images[ahead])
-                ahead += 1
-            pixels = decoded.pop(k).result()
+            if ours:
+                pixels = decode(k)
+            else:
+                while ahead < len(images) and len(decoded) < DECODE_AHEAD:
+                    decoded[images[ahead]] = pool.submit(decode, images[ahead])
+                    ahead += 1
+                pixels = decoded.pop(k).result()
             if pixels is None:
                 counts["camera images undecodable"] += 1
                 continue

@@ -98,7 +98,11 @@ class Simulator:
 
     ``shadows``: names of trackers that compute commands from the same observations without
     driving. ``lane_pipeline``: a callable turning a camera LaneFrame into a lane measurement;
-    it runs on every frame when given or when a tracker needs the camera.
+    it runs on every frame when given or when a tracker needs the camera. ``taps``: listeners to
+    every message (a bag recorder, bags/recorder.py), called as ``start(sim)``, ``frame(arrival,
+    frame)`` when a camera frame is taken, ``imu(t, sample)`` and ``nmea(t, line, fix)`` when a
+    sample or sentence arrives (``fix``: what the GNSS driver read from it, or None),
+    ``control(t, wheel_speed, state, commands)`` every cycle, and ``finish(sim)``.
 
     Examples
     --------
@@ -285,8 +289,6 @@ class Simulator:
                     tap.imu(t, payload)
             elif kind == "gnss":
                 for line in payload:
-                    for tap in self.taps:
-                        tap.nmea(t, line)
                     rejected = reader.rejected
                     fix = reader.feed(line)
                     if reader.rejected > rejected:
@@ -294,6 +296,8 @@ class Simulator:
                     if fix is not None:  # the vehicle's GNSS driver: stamp and UTM, once per fix
                         utm = fix_to_utm(fix, self.scenario.utm_zone) if fix.has_position else None
                         self.latest_fix = replace(fix, stamp=sim_time_of(fix), utm=utm)
+                    for tap in self.taps:
+                        tap.nmea(t, line, fix)
             elif payload is not None:
                 self.latest_lanes = payload[0]
                 self.perception_ms.append(payload[1])

@@ -10,7 +10,7 @@ import pytest
 pytest.importorskip("rosbags", reason="ROS 2 bags need the bags extra (pip install 'hybridtrack[bags]')")
 
 from hybridtrack.bags import recording  # noqa: E402
-from hybridtrack.bags.messages import COMMAND, TOPICS, Cdr, header, new, typestore  # noqa: E402
+from hybridtrack.bags.messages import COMMAND, TOPICS, Cdr, header, new, stamped, typestore  # noqa: E402
 from hybridtrack.bags.replay import BagError, replay  # noqa: E402
 from hybridtrack.errors import HybridtrackError  # noqa: E402
 from hybridtrack.sim import simulate  # noqa: E402
@@ -108,6 +108,29 @@ def test_the_fast_cdr_writer_gives_rosbags_bytes():
         for x in (1.0, 2.0):
             cdr.header(t, frame).floats(x, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0)
         assert cdr.bytes() == bytes(st.serialize_cdr(path, "nav_msgs/msg/Path"))
+        assert Cdr().header(t, frame).poses(t, frame, np.array([[1.0, 1.0], [2.0, 1.0]])).bytes() == cdr.bytes()
+        assert stamped(t, frame, 1.5, -2.0, 0.25, 0.0, 0.0, 0.0) == bytes(twist)
+        fix = st.serialize_cdr(new(st, "sensor_msgs/msg/NavSatFix", header=header(st, t, frame),
+                                   status=new(st, "sensor_msgs/msg/NavSatStatus", status=-1, service=1),
+                                   latitude=49.0, longitude=8.4, position_covariance=np.arange(9.0),
+                                   position_covariance_type=1), "sensor_msgs/msg/NavSatFix")
+        ours = (Cdr().header(t, frame).scalar("b", -1).scalar("H", 1).floats(49.0, 8.4, 0.0, *np.arange(9.0))
+                .scalar("B", 1).bytes())
+        assert ours == bytes(fix)
+        image = st.serialize_cdr(new(st, "sensor_msgs/msg/CompressedImage", header=header(st, t, frame),
+                                     format="png", data=np.arange(7, dtype=np.uint8)),
+                                 "sensor_msgs/msg/CompressedImage")
+        assert Cdr().header(t, frame).string("png").octets(bytes(range(7))).bytes() == bytes(image)
+    rng = np.random.default_rng(3)
+    for n in (0, 1, 2, 31, 400):  # the vectorised poses, any length, any frame id's length
+        xy = rng.normal(0.0, 500.0, (n, 2))
+        for frame in ("map", "base_link", "x", "abcdefgh"):
+            poses = [new(st, "geometry_msgs/msg/PoseStamped", header=header(st, 3.3, frame),
+                         pose=new(st, "geometry_msgs/msg/Pose", position=new(st, "geometry_msgs/msg/Point", x=x, y=y),
+                                  orientation=new(st, "geometry_msgs/msg/Quaternion", w=1.0))) for x, y in xy]
+            theirs = st.serialize_cdr(new(st, "nav_msgs/msg/Path", header=header(st, 3.3, frame), poses=poses),
+                                      "nav_msgs/msg/Path")
+            assert Cdr().header(3.3, frame).poses(3.3, frame, xy).bytes() == bytes(theirs)
 
 
 @pytest.fixture(scope="module")
