@@ -37,6 +37,7 @@ VARIANTS = {  # hybrid and what it is without each of its parts
     "hybrid without foresight": replace(IMPROVED, foresee=False),
     "hybrid without dead reckoning": replace(IMPROVED, dead_reckoning=False),
     "hybrid without map agreement": replace(IMPROVED, map_agreement=0.0),
+    "hybrid with the paper's Stanley": replace(IMPROVED, stanley="stanley-gps"),
     "hybrid": IMPROVED,
 }
 

@@ -30,12 +30,13 @@ from dataclasses import dataclass, replace
 
 from hybridtrack.errors import HybridtrackError
 from hybridtrack.maps.hdmap import HDMap
-from hybridtrack.observer.preview import TRACKERS, cached_preview
+from hybridtrack.observer.preview import TRACKERS, PreviewParams, cached_preview
 from hybridtrack.observer.reliability import gps_reliable, lane_reliable
 from hybridtrack.trackers.base import Observation, SteeringCommand, require_map
 from hybridtrack.trackers.localization import DeadReckoning, gnss_pose
 from hybridtrack.trackers.pure_pursuit import PP_VISION, PurePursuitGps, PurePursuitVision
 from hybridtrack.trackers.stanley import StanleyGps
+from hybridtrack.trackers.stanley_plus import StanleyPlusGps
 from hybridtrack.vehicle.params import VehicleParams
 
 
@@ -53,12 +54,23 @@ class HybridParams:
     dead_reckoning: bool = False  # the GPS trackers steer on a dead-reckoned pose while GNSS is unreliable
     foresee: bool = False  # hand over before the chosen tracker is predicted to leave its lane (preview.py)
     room_min: float = 0.1  # [m] a tracker predicted to keep less room than this ahead is about to fail
+    preview: PreviewParams = PreviewParams()  # the foresight's rollouts
+    stanley: str = "stanley-gps"  # the tracker in Table 3's Stanley row: stanley-gps (the paper's) or stanley-plus
 
 
 PAPER = HybridParams()
 IMPROVED = HybridParams(dwell=0.3, blend_time=0.1, bumpless=True, lane_debounce=0.1, anticipate=0.5, vision_gate=True,
-                        map_agreement=0.5, dead_reckoning=True, foresee=True, room_min=0.1)
+                        map_agreement=0.5, dead_reckoning=True, foresee=True, room_min=0.1, stanley="stanley-plus")
 AGREEMENT_AT = 10.0  # [m] ahead of the rear axle, where the vision path and the map path are compared
+
+
+def stanley_for(name: str, vehicle: VehicleParams, hdmap: HDMap):
+    """The tracker that fills Table 3's Stanley row: ``stanley-gps`` (the paper's) or ``stanley-plus``."""
+    if name == "stanley-plus":
+        return StanleyPlusGps(vehicle, hdmap)
+    if name == "stanley-gps":
+        return StanleyGps(vehicle, hdmap)
+    raise HybridtrackError(f"HybridParams.stanley must be stanley-gps or stanley-plus, got {name!r}")
 
 
 def select(gps_ok: bool, complex_road: bool, lanes_ok: bool) -> str:
@@ -184,14 +196,15 @@ class Hybrid:
         self.trackers = {
             "pp-vision": PurePursuitVision(vehicle, PP_VISION),
             "pp-gps": PurePursuitGps(vehicle, hdmap),
-            "stanley-gps": StanleyGps(vehicle, hdmap),
+            "stanley-gps": stanley_for(params.stanley, vehicle, hdmap),  # the role of Table 3's Stanley row
         }
         self.dr = None
         if params.dead_reckoning:
             self.dr = DeadReckoning(hdmap, vehicle.gnss_x, hdmap.utm_zone, vehicle.rear_slip_gain)
             for name in ("pp-gps", "stanley-gps"):
                 self.trackers[name].client.pose_source = self.dr.pose
-        self.preview = cached_preview(hdmap, vehicle) if params.foresee else None
+        self.preview = (cached_preview(hdmap, vehicle, replace(params.preview, stanley=params.stanley))
+                        if params.foresee else None)
         self.reset()
 
     def reset(self, steer: float = 0.0) -> None:

@@ -29,6 +29,7 @@ from hybridtrack.maps.hdmap import MARKING_CODES, HDMap
 from hybridtrack.trackers.localization import N_WAYPOINTS
 from hybridtrack.trackers.pure_pursuit import PP_GPS, PP_VISION, PurePursuit
 from hybridtrack.trackers.stanley import STANLEY, Stanley
+from hybridtrack.trackers.stanley_plus import StanleyPlusGps
 from hybridtrack.units import G
 from hybridtrack.vehicle.actuator import SteeringActuator
 from hybridtrack.vehicle.longitudinal import SpeedController
@@ -52,12 +53,14 @@ class PreviewParams:
     gnss_latency: float = 0.05  # [s] measurement to the control computer (SPEC section 3)
     gnss_sigma: float = 0.0127  # [m] per axis, RTK fixed: (1 cm + 1 ppm of a 5 km baseline) CEP / 1.1774
     yaw_sigma: float = math.radians(0.1)  # [rad] IMU yaw noise (HWT901B: 0.1 deg dynamic)
+    yaw_rate_sigma: float = math.radians(0.1)  # [rad/s] its gyro noise (sensors/imu.py)
     seed: int = 0  # of the rollout's sensor noise (a forecast is repeatable)
     speed_band: float = 10.0  # [km/h] a GPS tracker's oscillation is taken per band of speed, times
     oscillation_pp_gps: float = 1.5  # this for pp-gps and
     oscillation_stanley: float = 3.0  # this for Stanley (both calibrated on the tuning roads, docs/observer.md)
     straight_radius: float = 300.0  # [m] ... measured where the road is straighter than this
     lane_slack: float = 0.3  # [m] how far past the ego lane's lines a forecast may go (see _lane_limits)
+    stanley: str = "stanley-gps"  # the tracker in Table 3's Stanley row (HybridParams.stanley)
 
 
 class Preview:
@@ -152,7 +155,11 @@ class Preview:
         r = hd.route
         room = np.full(self.n_grid, np.inf)
         lateral = self.lateral[name] = np.full(self.n_grid, np.nan)
-        if name == "stanley-gps":
+        plus = name == "stanley-gps" and p.stanley == "stanley-plus"
+        if plus:
+            stanley = StanleyPlusGps(veh, hd)
+            rate = stanley.rate_hz
+        elif name == "stanley-gps":
             stanley = Stanley(veh, STANLEY)
             rate = STANLEY.rate_hz
         else:
@@ -233,6 +240,9 @@ class Preview:
                         rows, lo = hd.waypoints(gs, N_WAYPOINTS)
                         if name == "pp-gps":
                             cmd = pp.steer_window(rows, lo, lo + N_WAYPOINTS, gx, gy, yaw_m, v, 1.0)
+                        elif plus:  # with the IMU's yaw rate and its gyro noise
+                            r_m = st.yaw_rate + noise.normal(0.0, p.yaw_rate_sigma)
+                            cmd = stanley.steer_window(rows, lo, lo + N_WAYPOINTS, gx, gy, yaw_m, v, r_m, gs)
                         else:
                             cmd = stanley.steer_window(rows, lo, lo + N_WAYPOINTS, gx, gy, yaw_m, v)
                 except HybridtrackError:

@@ -54,6 +54,7 @@ BUILTINS = {  # SPEC section 10, in its order
     "stanley-gps": "hybridtrack.trackers.stanley:make_stanley_gps",
     "hybrid-paper": "hybridtrack.observer.hybrid:make_hybrid_paper",
     "hybrid": "hybridtrack.observer.hybrid:make_hybrid",
+    "stanley-plus": "hybridtrack.trackers.stanley_plus:make_stanley_plus",  # beyond the paper (docs/trackers.md)
 }
 _REGISTERED: dict[str, TrackerFactory] = {}
 _plugins: dict | None = None  # name -> entry point, read once

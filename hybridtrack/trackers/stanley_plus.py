@@ -1,0 +1,129 @@
+"""``stanley-plus``: Stanley in the full form its authors published for the DARPA car (Hoffmann,
+Tomlin, Montemerlo, Thrun, "Autonomous automobile trajectory tracking for off-road driving",
+American Control Conference 2007), on the GPS path.
+
+    delta = psi_e + atan(k e / (k_soft + v)) + (K_us + g_r) v^2 kappa - k_yaw (r - v kappa)
+
+at the pose predicted ``delay`` ahead (the actuator's dead time and lag), where
+
+- psi_e, e: heading error and cross-track error of the front axle (as ``stanley-gps``); with the
+  rear axle on a circle, psi_e is already the kinematic steering L kappa less the rear tyres'
+  slip angle, so the feedforward adds only the front tyres' slip angle: (K_us + g_r) a_y, with
+  K_us the understeer gradient and g_r the rear slip gain (their sum is the front tyres' slip
+  per lateral acceleration, 1 / (mu g C_f)), a_y = v^2 kappa from the map's curvature;
+- k: the front axle's small cross-track errors decay as exp(-k t) (de/dt = -v sin(atan(k e /
+  v)) ~ -k e), with k_soft softening the term at walking pace, where k e / v would blow up;
+- k_yaw: yaw-rate damping against the IMU (Hoffmann's k_d,yaw): a yaw rate r above the path's
+  v kappa steers back before the heading error has grown, which damps the oscillation the
+  heading and cross-track terms alone keep up through the actuator's delay;
+- delay: the pose is carried on by the measured speed and yaw rate over the steering's dead
+  time plus its lag, so the command is the one the car needs when it takes effect.
+
+The gains start from physical quantities (k = 1/s, the cross-track error's time constant 1 s;
+k_soft = 1 m/s; k_yaw = the steering's delay plus one control period, 0.18 s; delay = its dead
+time plus lag, 0.13 s) and were then tuned on generated roads below road seed 1000
+(``tools/tune_stanley_plus.py``, docs/trackers.md): k = 0.3/s, k_yaw = 0.05 s, no prediction.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+from hybridtrack.errors import ObservationError
+from hybridtrack.trackers.base import Observation, SteeringCommand, require_map
+from hybridtrack.trackers.localization import N_WAYPOINTS, LocalizationParams, MapFollower
+from hybridtrack.trackers.spline import nearest_sample
+from hybridtrack.units import wrap_angle
+from hybridtrack.vehicle.params import VehicleParams
+
+if TYPE_CHECKING:
+    from hybridtrack.maps.hdmap import HDMap
+
+
+@dataclass(frozen=True)
+class StanleyPlusParams:
+    rate_hz: float = 20.0  # [Hz] the pose is carried on between fixes, so it can run at the observer's rate
+    k: float = 0.3  # [1/s] cross-track gain: small errors decay with time constant 1/k
+    k_soft: float = 1.0  # [m/s] softening of the cross-track term at low speed
+    k_yaw: float | None = 0.05  # [s] yaw-rate damping (None: the steering's dead time + lag + one period)
+    delay: float | None = 0.0  # [s] the pose is predicted this far ahead (None: dead time + lag)
+    feedforward: bool = True  # the front tyres' slip angle, (K_us + g_r) v^2 kappa
+    step: float = 0.1  # [m] resampling of the map points
+
+
+STANLEY_PLUS = StanleyPlusParams()
+
+
+class StanleyPlusGps(MapFollower):
+    """``stanley-plus``: the full Stanley on the HD map's path, located with GNSS and IMU (the
+    same map match and pose as ``stanley-gps``), with the map's curvature and the IMU's yaw rate.
+
+    Examples
+    --------
+    >>> from hybridtrack.maps.scenario import load_scenario
+    >>> from hybridtrack.vehicle import IONIQ_ELECTRIC_2020
+    >>> road = load_scenario("slight_curve")
+    >>> StanleyPlusGps(IONIQ_ELECTRIC_2020, road.hdmap).rate_hz
+    20.0
+    """
+
+    name = "stanley-plus"
+    needs = frozenset({"gnss", "imu"})
+
+    def __init__(self, vehicle: VehicleParams, hdmap: HDMap, params: StanleyPlusParams | None = None,
+                 localization: LocalizationParams | None = None):
+        self._follow(require_map(hdmap, self.name), vehicle, localization)
+        self.vehicle = vehicle
+        self.p = p = params if params is not None else STANLEY_PLUS
+        self.rate_hz = p.rate_hz
+        self.hdmap = hdmap
+        self._delay = p.delay if p.delay is not None else vehicle.steer_dead_time + vehicle.steer_lag
+        self._k_yaw = p.k_yaw if p.k_yaw is not None else (vehicle.steer_dead_time + vehicle.steer_lag
+                                                           + 1.0 / p.rate_hz)
+        self._slip = (vehicle.understeer_gradient + vehicle.rear_slip_gain) if p.feedforward else 0.0
+        self.reset()
+
+    def reset(self, steer: float = 0.0, station: float | None = None) -> None:
+        self._steer = steer
+        self.client.reset(station)
+
+    def command(self, obs: Observation) -> SteeringCommand:
+        pose, rows, lo = self.client.locate(obs)
+        r = obs.imu.yaw_rate if obs.imu is not None else math.nan
+        if not math.isfinite(r):
+            raise ObservationError(f"{self.name} needs a finite IMU yaw rate, got {r}")
+        return SteeringCommand(self.steer_window(rows, lo, lo + N_WAYPOINTS, pose.x, pose.y, pose.yaw, pose.v, r,
+                                                 self.client.s), self.name)
+
+    def steer_window(self, rows, lo: int, hi: int, x: float, y: float, yaw: float, v: float, yaw_rate: float,
+                     station: float) -> float:
+        """One cycle on the evenly spaced map rows[lo:hi] from the rear axle's waypoint on, the pose
+        (x, y, yaw) of the rear axle matched at ``station``, speed v and IMU yaw rate."""
+        veh, p = self.vehicle, self.p
+        tau = self._delay
+        ahead = v * tau  # where the car is when this command takes effect
+        yaw_p = yaw + yaw_rate * tau
+        mid = yaw + 0.5 * yaw_rate * tau
+        xp, yp = x + ahead * math.cos(mid), y + ahead * math.sin(mid)
+        L = veh.wheelbase
+        fx, fy = xp + L * math.cos(yaw_p), yp + L * math.sin(yaw_p)
+        near = min(round(L + ahead), hi - lo - 1)
+        px, py, path_yaw = nearest_sample(rows, fx, fy, p.step, near, lo, hi - lo)
+        e = (fx - px) * math.sin(path_yaw) - (fy - py) * math.cos(path_yaw)  # > 0: front axle right of the path
+        hd = self.hdmap
+        kappa = float(hd.route.kappa[hd.index(station + L + ahead)])
+        # with the rear axle on a circle and tangent to it, the front axle lies L^2 kappa / 2 outside it:
+        # that offset is the geometry of following the path, not an error to steer against
+        e -= 0.5 * L * L * kappa
+        delta = (wrap_angle(path_yaw - yaw_p) + math.atan(p.k * e / (p.k_soft + max(v, 0.0)))
+                 + self._slip * v * v * kappa - self._k_yaw * (yaw_rate - v * kappa))
+        lim = veh.max_steer
+        self._steer = lim if delta > lim else -lim if delta < -lim else delta
+        return self._steer
+
+
+def make_stanley_plus(vehicle: VehicleParams, hdmap: HDMap, params: StanleyPlusParams | None = None,
+                      localization: LocalizationParams | None = None) -> StanleyPlusGps:
+    return StanleyPlusGps(vehicle, hdmap, params, localization)

@@ -1,0 +1,106 @@
+"""stanley-plus: the full Stanley's terms, each doing what it is for, and bad input refused."""
+
+import math
+
+import numpy as np
+import pytest
+
+from hybridtrack.errors import HybridtrackError, ObservationError
+from hybridtrack.maps.scenario import build_scenario
+from hybridtrack.metrics import summarize
+from hybridtrack.observer.hybrid import IMPROVED, PAPER, Hybrid, stanley_for
+from hybridtrack.sim import simulate
+from hybridtrack.trackers import Observation, make_tracker
+from hybridtrack.trackers.stanley_plus import StanleyPlusGps, StanleyPlusParams
+from hybridtrack.vehicle import IONIQ_ELECTRIC_2020 as CAR
+
+RADIUS = 40.0
+
+
+@pytest.fixture(scope="module")
+def circle():
+    """A straight run-in, then a left arc of 40 m radius (constant curvature)."""
+    return build_scenario({"name": "circle", "origin": {"lat": 35.7, "lon": 128.45, "heading_deg": 0},
+                           "lanes": {"width": 3.5, "same_direction": 1, "opposing": 1, "ego": 1},
+                           "road": [{"type": "straight", "length": 60},
+                                    {"type": "arc", "radius": RADIUS, "angle_deg": 170, "turn": "left"},
+                                    {"type": "straight", "length": 60}],
+                           "speed": [{"from": 0, "kmh": 30}]})
+
+
+def _on_circle(hd, s: float):
+    """The rear axle on the route at station s, tangent to it, and the route's rows from there."""
+    i = hd.index(s)
+    r = hd.route
+    rows, lo = hd.waypoints(s, 30)
+    return rows, lo, float(r.x[i]), float(r.y[i]), float(r.yaw[i])
+
+
+def test_on_the_circle_it_steers_the_steady_state_angle(circle):
+    """Rear axle on the arc and tangent to it: no error to steer against, the command is the
+    kinematic angle plus the front tyres' slip (the L^2 kappa / 2 of the front axle outside the
+    arc is geometry, not an error)."""
+    hd = circle.hdmap
+    v = 30 / 3.6
+    trk = StanleyPlusGps(CAR, hd, StanleyPlusParams(k_yaw=0.0, delay=0.0))
+    s = 60.0 + RADIUS * math.radians(80)  # in the middle of the arc
+    rows, lo, x, y, yaw = _on_circle(hd, s)
+    steer = trk.steer_window(rows, lo, lo + 30, x, y, yaw, v, v / RADIUS, s)
+    kappa = 1.0 / RADIUS
+    expected = math.atan(CAR.wheelbase * kappa) + (CAR.understeer_gradient + CAR.rear_slip_gain) * v * v * kappa
+    assert steer == pytest.approx(expected, abs=math.radians(0.15))
+    plain = StanleyPlusGps(CAR, hd, StanleyPlusParams(k_yaw=0.0, delay=0.0, feedforward=False))
+    assert plain.steer_window(rows, lo, lo + 30, x, y, yaw, v, v / RADIUS, s) == pytest.approx(
+        math.atan(CAR.wheelbase * kappa), abs=math.radians(0.15))
+
+
+def test_yaw_rate_damping_steers_against_a_yaw_rate_above_the_paths(circle):
+    hd = circle.hdmap
+    v = 30 / 3.6
+    trk = StanleyPlusGps(CAR, hd, StanleyPlusParams(k_yaw=0.1, delay=0.0))
+    s = 60.0 + RADIUS * math.radians(80)
+    rows, lo, x, y, yaw = _on_circle(hd, s)
+    matched = trk.steer_window(rows, lo, lo + 30, x, y, yaw, v, v / RADIUS, s)
+    too_fast = trk.steer_window(rows, lo, lo + 30, x, y, yaw, v, v / RADIUS + 0.2, s)
+    assert too_fast == pytest.approx(matched - 0.1 * 0.2, abs=1e-9)
+
+
+def test_the_delay_compensation_turns_in_before_a_curve(circle):
+    """Just before the arc, a command predicted 0.3 s ahead already steers into it."""
+    hd = circle.hdmap
+    v = 30 / 3.6
+    s = 60.0 - CAR.wheelbase - 1.0  # the front axle a metre before the arc
+    rows, lo, x, y, yaw = _on_circle(hd, s)
+    now = StanleyPlusGps(CAR, hd, StanleyPlusParams(k_yaw=0.0, delay=0.0)).steer_window(
+        rows, lo, lo + 30, x, y, yaw, v, 0.0, s)
+    ahead = StanleyPlusGps(CAR, hd, StanleyPlusParams(k_yaw=0.0, delay=0.3)).steer_window(
+        rows, lo, lo + 30, x, y, yaw, v, 0.0, s)
+    assert ahead > now + math.radians(0.5)
+
+
+def test_closed_loop_it_tracks_the_roundabout_tighter_than_stanley_gps():
+    ref = simulate("roundabout", "reference", 0)
+    plus = summarize(simulate("roundabout", "stanley-plus", 0), ref)
+    paper = summarize(simulate("roundabout", "stanley-gps", 0), ref)
+    assert plus["success"] and paper["success"]
+    assert plus["rmse_lateral_m"] < 0.5 * paper["rmse_lateral_m"]
+    assert plus["rmse_steer_deg"] < paper["rmse_steer_deg"]
+
+
+def test_it_refuses_a_non_finite_yaw_rate(circle):
+    from hybridtrack.sensors.imu import ImuSample
+
+    trk = make_tracker("stanley-plus", CAR, circle.hdmap)
+    assert trk.name == "stanley-plus" and trk.needs == {"gnss", "imu"}
+    obs = Observation(t=0.0, speed=5.0, imu=ImuSample(stamp=0.0, yaw=0.0, yaw_rate=float("nan")))
+    with pytest.raises(ObservationError):
+        trk.command(obs)
+
+
+def test_the_hybrids_stanley_row(circle):
+    assert IMPROVED.stanley == "stanley-plus" and PAPER.stanley == "stanley-gps"
+    assert isinstance(Hybrid(CAR, circle.hdmap).trackers["stanley-gps"], StanleyPlusGps)
+    assert not isinstance(Hybrid(CAR, circle.hdmap, PAPER).trackers["stanley-gps"], StanleyPlusGps)
+    with pytest.raises(HybridtrackError, match="stanley-gps or stanley-plus"):
+        stanley_for("stanley-mpc", CAR, circle.hdmap)
+    assert np.isfinite(Hybrid(CAR, circle.hdmap).preview.room["stanley-gps"]).any()

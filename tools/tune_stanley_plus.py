@@ -1,0 +1,72 @@
+"""Repeatable tuning of ``stanley-plus`` on generated roads nobody reports on (road seeds below 1000).
+
+    python tools/tune_stanley_plus.py TUNING_ROADS [--every K] [--json out/tune_stanley_plus.json]
+
+TUNING_ROADS: a folder of generated roads (docs/observer.md: ``roads generate --seed 0`` with
+``--n 60`` mixed, ``--n 30`` urban and ``--n 30`` rural); ``--every K`` takes every K-th file.
+Each candidate of a small grid around the physical defaults (the prediction time, the yaw-rate
+damping, the cross-track gain) drives every road with noise seed 0 against the reference driver
+there; the candidate that completes the most drives wins, ties broken by the smallest mean
+RMSE(steer) over the drives every candidate completes. Prints one row per candidate. The
+built-in scenes are not used: they are what the result is reported on (docs/trackers.md).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict
+from pathlib import Path
+
+from hybridtrack.maps.scenario import load_scenario
+from hybridtrack.metrics import summarize
+from hybridtrack.sim import simulate
+from hybridtrack.trackers.stanley_plus import StanleyPlusGps, StanleyPlusParams
+from hybridtrack.vehicle import IONIQ_ELECTRIC_2020 as CAR
+
+GRID = [StanleyPlusParams(delay=d, k_yaw=ky, k=k) for d in (0.0, 0.065, 0.13) for ky in (0.0, 0.05)
+        for k in (0.3, 0.5, 0.7)]
+
+
+def job(path: str) -> list[tuple[bool, float | None]]:
+    sc = load_scenario(path)
+    ref = simulate(sc, "reference", 0)
+    out = []
+    for params in GRID:
+        m = summarize(simulate(sc, StanleyPlusGps(CAR, sc.hdmap, params), 0), ref)
+        out.append((bool(m["success"]), m["rmse_steer_deg"]))
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("roads", type=Path)
+    ap.add_argument("--every", type=int, default=1)
+    ap.add_argument("--json", type=Path)
+    args = ap.parse_args()
+    files = sorted(str(p) for p in args.roads.glob("*.yaml"))[:: max(1, args.every)]
+    with ProcessPoolExecutor(2) as pool:
+        results = list(pool.map(job, files))
+    common = [r for r in results if all(ok for ok, _ in r)]
+    rows = []
+    for i, params in enumerate(GRID):
+        done = sum(r[i][0] for r in results)
+        steer = sum(r[i][1] for r in common) / len(common) if common else float("nan")
+        rows.append({"params": asdict(params), "completed": done, "mean_rmse_steer_deg_common": steer})
+    best = max(range(len(GRID)), key=lambda i: (rows[i]["completed"], -rows[i]["mean_rmse_steer_deg_common"]))
+    print(f"{len(files)} roads, {len(common)} completed by every candidate")
+    print("| delay [s] | k_yaw [s] | k [1/s] | drives completed | mean RMSE(steer) where all complete [deg] |")
+    print("|---|---|---|---|---|")
+    for i, row in enumerate(rows):
+        p = row["params"]
+        mark = "**" if i == best else ""
+        print(f"| {mark}{p['delay']}{mark} | {p['k_yaw']} | {p['k']} | {row['completed']} | "
+              f"{row['mean_rmse_steer_deg_common']:.4f} |")
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps({"roads": files, "rows": rows, "best": rows[best]}, indent=1))
+
+
+if __name__ == "__main__":
+    main()
