@@ -177,7 +177,7 @@ class Cdr:
         self.header(t, frame).floats(float(xy[0, 0]), float(xy[0, 1]), 0.0, 0.0, 0.0, 0.0, 1.0)
         if n > 1:  # here the body is eight-byte aligned (it ends in a float64), as at a fresh writer's start
             row_bytes = Cdr().header(t, frame).floats(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0).bytes()[4:]
-            rows = np.frombuffer(row_bytes * (n - 1), dtype=np.uint8).reshape(n - 1, len(row_bytes)).copy()
+            rows = np.tile(np.frombuffer(row_bytes, dtype=np.uint8), (n - 1, 1))
             values = rows[:, len(row_bytes) - 56 :].view(np.float64)
             values[:, 0], values[:, 1] = xy[1:, 0], xy[1:, 1]
             self.buf += rows.tobytes()

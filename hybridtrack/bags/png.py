@@ -56,6 +56,13 @@ ADLER = 65521
 
 
 @jit
+def _adler_run(a, b, v, n):
+    """Adler-32's two sums after ``n`` more bytes of value ``v``, in closed form: byte i adds v to
+    a and the new a to b, so b grows by n a + v n (n + 1) / 2 and a by n v."""
+    return (a + n * v) % ADLER, (b + n * a + v * (n * (n + 1) // 2)) % ADLER
+
+
+@jit
 def _emit(value, n, out, pos, acc, nbits, code, size, len_sym, len_extra, len_bits):
     """Codes a run of ``n`` bytes ``value``: a literal, then distance-1 matches (and a literal or
     two where fewer than three are left)."""
@@ -96,9 +103,7 @@ def _deflate_runs(flat, words, height, width, code, size, len_sym, len_extra, le
         if not last and run_v == 0:  # the row's filter byte (0, none)
             run_n += 1
         else:
-            # the run ends: its Adler-32 terms (n bytes v: b += n a + v n (n + 1) / 2, a += n v), then its codes
-            b = (b + run_n * a + run_v * (run_n * (run_n + 1) // 2)) % ADLER
-            a = (a + run_n * run_v) % ADLER
+            a, b = _adler_run(a, b, run_v, run_n)  # the run ends: its Adler-32 terms, then its codes
             pos, acc, nbits = _emit(run_v, run_n, out, pos, acc, nbits, code, size, len_sym, len_extra, len_bits)
             if last:
                 break
@@ -124,8 +129,7 @@ def _deflate_runs(flat, words, height, width, code, size, len_sym, len_extra, le
                 run_n += 1
                 c += 1
             else:
-                b = (b + run_n * a + run_v * (run_n * (run_n + 1) // 2)) % ADLER
-                a = (a + run_n * run_v) % ADLER
+                a, b = _adler_run(a, b, run_v, run_n)
                 pos, acc, nbits = _emit(run_v, run_n, out, pos, acc, nbits, code, size, len_sym, len_extra, len_bits)
                 run_v, run_n = v, 1
                 c += 1
@@ -241,8 +245,7 @@ def _inflate(data, start, end, out, lit_table, len_base, len_extra, dist_base, d
                     if dist == 1:  # a run: its Adler-32 terms in closed form, as in the encoder
                         v = out[o - 1]
                         out[o : o + length] = v
-                        b = (b + length * a + v * (length * (length + 1) // 2)) % ADLER
-                        a = (a + length * v) % ADLER
+                        a, b = _adler_run(a, b, v, length)
                     else:
                         for j in range(length):
                             out[o + j] = out[o - dist + j]

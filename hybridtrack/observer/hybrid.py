@@ -54,7 +54,6 @@ class HybridParams:
     dead_reckoning: bool = False  # the GPS trackers steer on a dead-reckoned pose while GNSS is unreliable
     foresee: bool = False  # hand over before the chosen tracker is predicted to leave its lane (preview.py)
     room_min: float = 0.1  # [m] a tracker predicted to keep less room than this ahead is about to fail
-    preview: PreviewParams = PreviewParams()  # the foresight's rollouts
     stanley: str = "stanley-gps"  # the tracker in Table 3's Stanley row: stanley-gps (the paper's) or stanley-plus
 
 
@@ -203,8 +202,7 @@ class Hybrid:
             self.dr = DeadReckoning(hdmap, vehicle.gnss_x, hdmap.utm_zone, vehicle.rear_slip_gain)
             for name in ("pp-gps", "stanley-gps"):
                 self.trackers[name].client.pose_source = self.dr.pose
-        self.preview = (cached_preview(hdmap, vehicle, replace(params.preview, stanley=params.stanley))
-                        if params.foresee else None)
+        self.preview = cached_preview(hdmap, vehicle, PreviewParams(stanley=params.stanley)) if params.foresee else None
         self.reset()
 
     def reset(self, steer: float = 0.0) -> None:
