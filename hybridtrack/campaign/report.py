@@ -7,6 +7,13 @@
   acceleration v^2 kappa; below, the share of curves passed per band of v^2 kappa.
 - ``worst_K_ROAD_seedS.png``: the worst drives (a hybrid failing first, then the most trackers
   failing), run again and drawn like the bench's scene plots.
+
+A fault campaign's (``hybridtrack faults --report DIR``):
+
+- ``fault_outcomes.png``: the share of runs that stayed in lane, stopped safely or left the lane,
+  per tracker and intensity, with Wilson 95 % intervals on leaving the lane;
+- ``fault_kinds.png``: the share that stayed in lane and completed, per fault kind (rows) and
+  tracker x intensity (columns), over the runs whose schedule has that kind.
 """
 
 from __future__ import annotations
@@ -149,4 +156,66 @@ def write_report(result: dict, out: str | Path, trackers: list[str], worst: int 
     return paths
 
 
-__all__ = ["plot_curvature_speed", "plot_success_rates", "worst_drives", "write_report"]
+OUTCOME_COLORS = {"in_lane": "#4c9a2a", "safe_stop": "#e0a100", "left_lane": "#c0392b"}
+
+
+def plot_fault_outcomes(summary: dict, path: Path) -> Path:
+    trackers, intensities = summary["trackers"], summary["intensities"]
+    cols = [(t, i) for t in trackers for i in intensities]
+    fig, ax = plt.subplots(figsize=(max(6.0, 1.1 * len(cols) + 2.0), 4.5))
+    x = np.arange(len(cols))
+    bottom = np.zeros(len(cols))
+    for o, color in OUTCOME_COLORS.items():
+        share = np.array([summary[t]["by_intensity"][i][o]["rate"] or 0.0 for t, i in cols])
+        ax.bar(x, 100 * share, bottom=100 * bottom, color=color, label=o.replace("_", " "), width=0.7)
+        bottom += share
+    lo = np.array([summary[t]["by_intensity"][i]["left_lane"]["wilson95"][0] for t, i in cols])
+    hi = np.array([summary[t]["by_intensity"][i]["left_lane"]["wilson95"][1] for t, i in cols])
+    mid = np.array([summary[t]["by_intensity"][i]["left_lane"]["rate"] or 0.0 for t, i in cols])
+    ax.errorbar(x, 100 * (1.0 - mid), yerr=[100 * (hi - mid), 100 * (mid - lo)], fmt="none", ecolor="k", capsize=3,
+                lw=1)
+    ax.set_xticks(x, [f"{t}\n{i}" for t, i in cols], fontsize=8)
+    ax.set_ylabel("runs [%]")
+    ax.set_ylim(0, 100)
+    ax.set_title("Fault runs: outcome per tracker and intensity (bars: left the lane, Wilson 95 %)")
+    ax.legend(loc="lower left", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def plot_fault_kinds(summary: dict, runs: list[dict], path: Path) -> Path:
+    trackers, intensities = summary["trackers"], summary["intensities"]
+    cols = [(t, i) for t in trackers for i in intensities]
+    kinds = [k for k in dict.fromkeys(k for r in runs for k in sorted(r["kinds"]))]
+    grid = np.full((len(kinds), len(cols)), np.nan)
+    for c, (t, i) in enumerate(cols):
+        for k_, k in enumerate(kinds):
+            mine = [r for r in runs if r["tracker"] == t and r["intensity"] == i and k in r["kinds"]]
+            if mine:
+                grid[k_, c] = 100.0 * sum(r["outcome"] == "in_lane" for r in mine) / len(mine)
+    fig, ax = plt.subplots(figsize=(max(6.0, 1.0 * len(cols) + 3.0), 0.32 * len(kinds) + 2.0))
+    im = ax.imshow(grid, cmap="RdYlGn", vmin=0, vmax=100, aspect="auto")
+    for (k_, c), v in np.ndenumerate(grid):
+        if np.isfinite(v):
+            ax.text(c, k_, f"{v:.0f}", ha="center", va="center", fontsize=7)
+    ax.set_xticks(np.arange(len(cols)), [f"{t}\n{i}" for t, i in cols], fontsize=8)
+    ax.set_yticks(np.arange(len(kinds)), kinds, fontsize=8)
+    ax.set_title("In lane and completed [%], runs whose schedule has the fault kind")
+    fig.colorbar(im, ax=ax, fraction=0.03)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def write_fault_report(result: dict, out: str | Path) -> list[Path]:
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    return [plot_fault_outcomes(result["summary"], out / "fault_outcomes.png"),
+            plot_fault_kinds(result["summary"], result["runs"], out / "fault_kinds.png")]
+
+
+__all__ = ["plot_curvature_speed", "plot_fault_kinds", "plot_fault_outcomes", "plot_success_rates", "worst_drives",
+           "write_fault_report", "write_report"]

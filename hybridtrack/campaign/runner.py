@@ -8,10 +8,7 @@ run that crashes becomes an error record (``success`` false, ``error`` the excep
 
 from __future__ import annotations
 
-import os
-import traceback
 from collections.abc import Callable
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 
 from hybridtrack.bags import recording
@@ -20,6 +17,7 @@ from hybridtrack.campaign.stats import REFERENCE, summarize_campaign
 from hybridtrack.errors import HybridtrackError, check_count
 from hybridtrack.maps.scenario import load_scenario
 from hybridtrack.metrics import METRIC_KEYS, summarize
+from hybridtrack.scale import error_text, make_executor
 from hybridtrack.sim.simulator import simulate
 from hybridtrack.trackers.registry import BUILTINS, resolve
 
@@ -49,12 +47,6 @@ def _error_record(scenario: str, file: str, tracker: str, seed: int, error: str)
     return rec
 
 
-def _error_text(exc: BaseException) -> str:
-    where = traceback.extract_tb(exc.__traceback__)[-1] if exc.__traceback__ else None
-    at = f" (at {Path(where.filename).name}:{where.lineno})" if where else ""
-    return f"{type(exc).__name__}: {exc}{at}"
-
-
 def run_drive(file: str, trackers: list[str], seed: int, perception: str = "oracle", keep: bool = False,
               record: str | None = None) -> dict:
     """One road with one noise seed: the reference (every other tracker in its shadow), then each
@@ -65,13 +57,13 @@ def run_drive(file: str, trackers: list[str], seed: int, perception: str = "orac
     except HybridtrackError as exc:
         return {"file": file, "broken": str(exc)}
     except Exception as exc:  # noqa: BLE001 - whatever a malformed file trips, it is reported by name
-        return {"file": file, "broken": _error_text(exc)}
+        return {"file": file, "broken": error_text(exc)}
     road = {"file": file, "scenario": sc.name, "length_m": sc.hdmap.length, "curves": road_curves(sc)}
     try:
         ref = simulate(sc, REFERENCE, seed, perception=perception, shadows=[t for t in trackers if t != REFERENCE],
                        taps=recording(record, file, REFERENCE, seed))
     except Exception as exc:  # noqa: BLE001 - a crash inside a campaign is a record, never a lost run
-        err = f"in the reference run: {_error_text(exc)}"
+        err = f"in the reference run: {error_text(exc)}"
         return {"road": road, "records": [_error_record(sc.name, file, t, seed, err) for t in trackers]}
     records, results = [], {}
     for t in trackers:
@@ -86,7 +78,7 @@ def run_drive(file: str, trackers: list[str], seed: int, perception: str = "orac
             if keep:
                 results[t] = res
         except Exception as exc:  # noqa: BLE001
-            rec = _error_record(sc.name, file, t, seed, _error_text(exc))
+            rec = _error_record(sc.name, file, t, seed, error_text(exc))
         if t in ref.extras.get("shadow_errors", {}):  # its shadow RMSE(steer) lacks the cycles after the crash
             rec["shadow_error"] = ref.extras["shadow_errors"][t]
         records.append(clean(rec))
@@ -107,9 +99,11 @@ def check_counts(**counts: int) -> None:
 
 def run_campaign(files: list[str | Path], trackers: list[str] | None = None, seeds: list[int] | None = None,
                  workers: int | None = None, perception: str = "oracle",
-                 progress: Callable[[int, int, str], None] | None = None, record: str | Path | None = None) -> dict:
+                 progress: Callable[[int, int, str], None] | None = None, record: str | Path | None = None,
+                 executor: str = "local", address: str | None = None) -> dict:
     """Every tracker on every (file, seed). Returns {"runs", "summary", "roads", "broken"}:
-    ``runs`` in (file, seed, tracker) order, ``broken`` the files that did not load, by name."""
+    ``runs`` in (file, seed, tracker) order, ``broken`` the files that did not load, by name.
+    ``executor``: ``local`` (a pool of ``workers`` processes) or ``ray`` (``address``: a cluster's)."""
     trackers = list(trackers or BUILTINS)
     seeds = list(seeds if seeds is not None else [0])
     if not files:
@@ -124,8 +118,8 @@ def run_campaign(files: list[str | Path], trackers: list[str] | None = None, see
     trackers = list(dict.fromkeys(trackers))  # a tracker named twice runs once
     if REFERENCE not in trackers:
         trackers = [REFERENCE, *trackers]  # every run is judged against it
-    workers = workers if workers is not None else min(2, os.cpu_count() or 1)
-    check_counts(workers=workers)
+    if workers is not None:
+        check_counts(workers=workers)
     files = [str(f) for f in files]
     tasks = [(f, trackers, s, perception, False, None if record is None else str(record))
              for f in files for s in seeds]
@@ -140,11 +134,14 @@ def run_campaign(files: list[str | Path], trackers: list[str] | None = None, see
         if progress:
             progress(done, total, Path(tasks[i][0]).stem + f" / seed {tasks[i][2]}")
 
-    if workers == 1:
-        for i, task in enumerate(tasks):
-            collect(i, _task(task))
-    else:
-        _run_pool(tasks, workers, collect, trackers)
+    with make_executor(executor, workers, address) as ex:
+        for i, ok, out in ex.unordered(_task, tasks):
+            if not ok:  # its worker died under it (a crash below Python, out of memory)
+                f, s = tasks[i][0], tasks[i][2]
+                err = f"the worker process died: {error_text(out)}"
+                out = {"road": {"file": f, "scenario": Path(f).stem, "length_m": None, "curves": []},
+                       "records": [_error_record(Path(f).stem, f, t, s, err) for t in trackers]}
+            collect(i, out)
     runs, roads, broken = [], {}, {}
     for i in range(len(tasks)):
         out = outputs[i]
@@ -160,37 +157,6 @@ def run_campaign(files: list[str | Path], trackers: list[str] | None = None, see
     summary["broken_files"] = [{"file": f, "error": e} for f, e in broken.items()]
     summary["errors"] = sum(1 for r in runs if r.get("error"))
     return {"runs": runs, "summary": summary, "roads": list(roads.values())}
-
-
-def _run_pool(tasks: list[tuple], workers: int, collect: Callable[[int, dict], None], trackers: list[str]) -> None:
-    """The drives over a process pool. A worker process that dies (a crash below Python, out of
-    memory) breaks the pool and fails every drive still in it: those run again in a fresh pool;
-    after a break in which no drive finished, the next one runs alone, and if it kills its worker
-    too, it (and only it) becomes error records."""
-    todo, alone = list(range(len(tasks))), False
-    while todo:
-        batch = todo[:1] if alone else todo
-        failed: list[int] = []
-        with ProcessPoolExecutor(max_workers=1 if alone else workers) as pool:
-            pending = {pool.submit(_task, tasks[i]): i for i in batch}
-            while pending:
-                finished, _ = wait(pending, return_when=FIRST_COMPLETED)
-                for fut in finished:
-                    i = pending.pop(fut)
-                    try:
-                        out = fut.result()
-                    except Exception as exc:  # noqa: BLE001 - the pool broke
-                        if not alone:
-                            failed.append(i)
-                            continue
-                        f, s = tasks[i][0], tasks[i][2]
-                        err = f"the worker process died: {_error_text(exc)}"
-                        out = {"road": {"file": f, "scenario": Path(f).stem, "length_m": None, "curves": []},
-                               "records": [_error_record(Path(f).stem, f, t, s, err) for t in trackers]}
-                    collect(i, out)
-        progressed = len(failed) < len(batch)
-        todo = sorted(failed) + todo[len(batch):]
-        alone = not alone and not progressed
 
 
 __all__ = ["CampaignError", "check_counts", "discover", "run_campaign", "run_drive"]

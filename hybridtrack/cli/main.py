@@ -1,4 +1,4 @@
-"""``hybridtrack``: scenarios, sim, bench, maps, roads, campaign, lanes (SPEC section 10)."""
+"""``hybridtrack``: scenarios, sim, bench, maps, roads, campaign, faults, lanes (SPEC section 10)."""
 
 from __future__ import annotations
 
@@ -14,6 +14,7 @@ from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from hybridtrack.errors import HybridtrackError, check_count
+from hybridtrack.scale.executor import check_executor
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="Hybrid-tracker path tracking: simulate and benchmark the paper's system.")
@@ -123,6 +124,9 @@ def bench(
     workers: Annotated[int, typer.Option(help="processes (default: both cores)")] = 2,
     record: Annotated[Path | None, typer.Option(
         help="write each drive as a ROS 2 bag (MCAP) into this folder (needs the bags extra)")] = None,
+    executor: Annotated[str, typer.Option(help="local (a process pool) | ray (a Ray instance or cluster)")] = "local",
+    address: Annotated[str | None, typer.Option(help="with --executor ray: the cluster's head (host:port, or "
+                                                "auto); without it a local Ray instance is started")] = None,
 ) -> None:
     """The paper's benchmark: every tracker on every scenario, in the paper's table layout."""
     from hybridtrack.cli.tables import comfort_table, comparison_table, paper_table, seeds_table
@@ -136,6 +140,7 @@ def bench(
     check_count("--seed", seed, 0)
     check_count("--seeds", seeds)
     check_count("--workers", workers)
+    check_executor(executor, address)
     records: list[dict] = []
     with Progress(TextColumn("[bold]bench"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                   TextColumn("{task.description}"), console=err_console, transient=True) as bar:
@@ -146,7 +151,8 @@ def bench(
                            description=f"seed {seed + k}: {what}")
 
             plot_dir = plots if k == 0 else None  # pictures of the first seed
-            records += run_bench(scenarios_, trackers_, seed + k, perception, workers, plot_dir, progress, record)
+            records += run_bench(scenarios_, trackers_, seed + k, perception, workers, plot_dir, progress, record,
+                                 executor, address)
     if seeds == 1:
         title = (f"Tracking and stability, the paper's layout (seed {seed}, perception {perception}); "
                  "(x) = shadow-mode RMSE(steer) of a failed run")
@@ -360,6 +366,9 @@ def campaign(
                                                 "folder; without it the roads go next to the --json file")] = None,
     record: Annotated[Path | None, typer.Option(
         help="write each drive as a ROS 2 bag (MCAP) into this folder (needs the bags extra)")] = None,
+    executor: Annotated[str, typer.Option(help="local (a process pool) | ray (a Ray instance or cluster)")] = "local",
+    address: Annotated[str | None, typer.Option(help="with --executor ray: the cluster's head (host:port, or "
+                                                "auto); without it a local Ray instance is started")] = None,
 ) -> None:
     """Robustness campaign: every tracker on every road (a folder of scenario files, or generated
     roads), success with Wilson intervals, the best-single-tracker bound, the failure causes."""
@@ -377,6 +386,7 @@ def campaign(
     check_count("--seed", seed, 0)
     get_profile(profile)
     check_perception(perception)
+    check_executor(executor, address)
     trackers_ = tracker or list(BUILTINS)
     tmp = None
     with Progress(TextColumn("[bold]campaign"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
@@ -400,7 +410,8 @@ def campaign(
         try:
             result = run_campaign(files, trackers_, list(range(seeds)), workers, perception,
                                   lambda done, total, what: bar.update(task, completed=done, total=total,
-                                                                       description=what), record)
+                                                                       description=what), record,
+                                  executor, address)
         finally:
             if tmp is not None:
                 tmp.cleanup()
@@ -420,6 +431,64 @@ def campaign(
         from hybridtrack.campaign.report import write_report
 
         paths = write_report(result, report, trackers_, perception=perception)
+        console.print(f"report: {len(paths)} plots in {report}/")
+
+
+@app.command()
+def faults(
+    scenario: Annotated[list[str] | None, typer.Option(help="scenario (repeatable); default: shuttle")] = None,
+    runs: Annotated[int, typer.Option(help="random fault schedules per scenario and intensity")] = 100,
+    seed: Annotated[int, typer.Option(help="run i draws its schedule and noise from seed + i")] = 0,
+    intensity: Annotated[list[str] | None, typer.Option(help="low | mid | high (repeatable); default: mid")] = None,
+    kind: Annotated[list[str] | None, typer.Option(help="draw only these fault kinds (repeatable); default: all")
+                    ] = None,
+    tracker: Annotated[list[str] | None, typer.Option(help="tracker (repeatable); default: every built-in but "
+                                                      "the reference")] = None,
+    workers: Annotated[int, typer.Option(help="processes (default: both cores)")] = 2,
+    perception: Annotated[str, typer.Option(help="oracle | enet")] = "oracle",
+    executor: Annotated[str, typer.Option(help="local (a process pool) | ray (a Ray instance or cluster)")] = "local",
+    address: Annotated[str | None, typer.Option(help="with --executor ray: the cluster's head (host:port, or "
+                                                "auto); without it a local Ray instance is started")] = None,
+    json_path: Annotated[Path | None, typer.Option("--json", help='write {"runs": [...], "summary": {...}} here')
+                         ] = None,
+    report: Annotated[Path | None, typer.Option(help="write the plots into this folder")] = None,
+) -> None:
+    """Fault campaign: random fault schedules (docs/faults.md) on each scenario, every tracker driving
+    each; outcome rates (in lane, safe stop, left the lane) with Wilson intervals per tracker and
+    fault kind, and the worst schedules with the command that replays each."""
+    from hybridtrack.campaign.faults import run_faults
+    from hybridtrack.cli.tables import faults_tables
+    from hybridtrack.sim.perception import check_perception
+    from hybridtrack.trackers.registry import BUILTINS
+
+    check_count("--runs", runs)
+    check_count("--seed", seed, 0)
+    check_count("--workers", workers)
+    check_perception(perception)
+    check_executor(executor, address)
+    trackers_ = tracker or [t for t in BUILTINS if t != "reference"]
+    with Progress(TextColumn("[bold]faults"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                  TextColumn("{task.description}"), console=err_console, transient=True) as bar:
+        task = bar.add_task("", total=None)
+        result = run_faults(scenario or ["shuttle"], trackers_, runs, seed, intensity, kind, perception, workers,
+                            executor, address, lambda done, total, what: bar.update(
+                                task, completed=done, total=total, description=what))
+    summary = result["summary"]
+    for table in faults_tables(summary):
+        console.print(table)
+    if summary["worst"]:
+        console.print("[bold]worst schedules[/bold] (left the lane first; each line replays one):")
+        for w in summary["worst"]:
+            console.print(f"  {w['outcome']}: {escape(w['tracker'])} on {escape(w['scenario'])}, seed {w['seed']} "
+                          f"({', '.join(w['kinds'])}): {escape(w['replay'])}", highlight=False)
+    for r in result["runs"]:
+        if r.get("error"):
+            console.print(f"[red]error in {r['scenario']} / {r['tracker']} / seed {r['seed']}:[/red] {r['error']}")
+    _write_json(json_path, result)
+    if report is not None:
+        from hybridtrack.campaign.report import write_fault_report
+
+        paths = write_fault_report(result, report)
         console.print(f"report: {len(paths)} plots in {report}/")
 
 

@@ -194,3 +194,34 @@ def replay_table(result) -> Table:
         table.add_row(escape(name), str(int(np.isfinite(steer).sum())), str(int((~np.isfinite(steer)).sum())),
                       "-" if rmse is None else f"{rmse:.3f}", str(len(result.switches.get(name, []))))
     return table
+
+
+def faults_tables(summary: dict) -> list[Table]:
+    """A fault campaign's summary: outcomes per tracker and intensity, then per fault kind."""
+    trackers = summary["trackers"]
+
+    def cell(rates: dict, outcome: str) -> str:
+        o = rates[outcome]
+        lo, hi = o["wilson95"]
+        return f"{100 * (o['rate'] or 0.0):.1f} % [{100 * lo:.1f}, {100 * hi:.1f}]"
+
+    t1 = Table(title="Fault runs: outcome rates [Wilson 95 %]")
+    for text in ("tracker", "intensity", "runs", "in lane", "safe stop", "left lane", "left lane without a stop",
+                 "errors"):
+        t1.add_column(text, justify="left" if text in ("tracker", "intensity") else "right")
+    for t in trackers:
+        for inten, rates in summary[t]["by_intensity"].items():
+            t1.add_row(t, inten, str(rates["runs"]), cell(rates, "in_lane"), cell(rates, "safe_stop"),
+                       cell(rates, "left_lane"), str(rates["left_lane_without_stop"]), str(rates["errors"]))
+    kinds = list(dict.fromkeys(k for t in trackers for k in summary[t]["by_kind"]))
+    t2 = Table(title="In lane and completed, by fault kind (runs whose schedule has it)")
+    t2.add_column("fault kind")
+    for t in trackers:
+        t2.add_column(t, justify="right")
+    for k in kinds:
+        row = []
+        for t in trackers:
+            r = summary[t]["by_kind"].get(k)
+            row.append("-" if r is None else f"{100 * (r['in_lane']['rate'] or 0.0):.0f} % of {r['runs']}")
+        t2.add_row(k, *row)
+    return [t1, t2]

@@ -17,6 +17,7 @@ import numpy as np
 import yaml
 
 from hybridtrack.errors import ScenarioError, UnknownNameError
+from hybridtrack.faults.model import Fault, parse_faults
 from hybridtrack.geo import DEFAULT_UTM_ZONE, wgs84_to_utm
 from hybridtrack.maps.geometry import SAMPLE_SPACING, Segment, integrate
 from hybridtrack.maps.hdmap import MARKING_CODES, ROAD_TAGS, Boundary, HDMap, LaneLayout
@@ -63,6 +64,7 @@ class Scenario:
     parts: list[tuple[str, float, float]] = field(default_factory=list)  # (name, start s, end s)
     notes: list[str] = field(default_factory=list)  # what loading decided or dropped (a map's), for the user
     map_ref: dict | None = None  # a route through a Lanelet2 map: {"file", "route": [from, to], "origin"}
+    faults: tuple[Fault, ...] = ()  # fault events written into the file (its ``faults:`` key, docs/faults.md)
 
     @property
     def utm_zone(self) -> int:
@@ -160,7 +162,7 @@ class _Checker:
 # loading
 
 _TOP_KEYS = {"name", "description", "origin", "lanes", "layout", "road", "markings", "tags", "corridor",
-             "gnss", "speed", "start", "bank", "parts"}
+             "gnss", "speed", "start", "bank", "parts", "faults"}
 
 
 def builtin_names() -> list[str]:
@@ -284,6 +286,9 @@ def _flatten_parts(chk: _Checker, data: dict) -> dict:
         sub, sub_source = _read(part)
         if "parts" in sub:
             chk.fail(f"parts[{i}]", f"{part} is itself made of parts; nest one level only")
+        if sub.get("faults"):
+            chk.fail(f"parts[{i}]", f"{part} has faults: write them in the file made of the parts (a fault's "
+                     "time is of the whole drive)")
         sub_chk = _Checker(sub_source)
         sub_chk.mapping(sub, "", {"name", "origin", "road", "lanes"}, _TOP_KEYS - {"parts"})
         length = sum(s.length for s in _segments(sub_chk, sub["road"]))
@@ -306,7 +311,7 @@ def _build(data: dict, source: str) -> Scenario:
     if "map" in data:
         return _build_map(chk, data, source)
     if "parts" in data:
-        chk.mapping(data, "", {"name", "origin", "parts"}, {"description", "start"})
+        chk.mapping(data, "", {"name", "origin", "parts"}, {"description", "start", "faults"})
         data = {**data, **_flatten_parts(chk, data)}
     else:
         chk.mapping(data, "", {"name", "origin", "road", "lanes"}, _TOP_KEYS - {"parts"})
@@ -398,7 +403,7 @@ def _build(data: dict, source: str) -> Scenario:
                   utm_zone=zone, bank=bank)
     desc = data.get("description", "")
     return Scenario(name=name, description=str(desc), source=source, hdmap=hdmap, gnss_zones=gnss,
-                    start=start, parts=data.get("part_names", []))
+                    start=start, parts=data.get("part_names", []), faults=parse_faults(data.get("faults"), chk.fail))
 
 
 def _station_of(zone) -> float:
@@ -434,7 +439,7 @@ def _start(chk: _Checker, data: dict, length: float, default_s: float = 0.0) -> 
     )
 
 
-MAP_KEYS = {"name", "description", "map", "gnss", "speed", "start"}
+MAP_KEYS = {"name", "description", "map", "gnss", "speed", "start", "faults"}
 MIN_START_WIDTH = 2.5  # [m] a route through a map starts where its lane is at least this wide (not in a taper)
 
 
@@ -507,6 +512,7 @@ def lanelet_scenario(file: str | Path, start_id: int, goal_id: int, origin: tupl
             chk.fail(f"gnss[{i}].from", f"is beyond the route's end ({hd.length:.1f} m)")
     return Scenario(name=name or f"{Path(file).stem}:{start_id}:{goal_id}", description=description, source=source,
                     hdmap=hd, gnss_zones=gnss, start=start, notes=m.notes + notes,
+                    faults=parse_faults(data.get("faults"), chk.fail),
                     map_ref={"file": str(Path(file).resolve()), "route": [start_id, goal_id],
                              "origin": list(origin) if origin else None})
 

@@ -55,11 +55,14 @@ class HybridParams:
     foresee: bool = False  # hand over before the chosen tracker is predicted to leave its lane (preview.py)
     room_min: float = 0.1  # [m] a tracker predicted to keep less room than this ahead is about to fail
     stanley: str = "stanley-gps"  # the tracker in Table 3's Stanley row: stanley-gps (the paper's) or stanley-plus
+    fix_check: bool = False  # with dead reckoning: a fix far from the pose it expects is not reliable (faults)
+    minimal_risk_stop: bool = False  # with nothing to trust: stop steering on the dead-reckoned pose (faults)
 
 
 PAPER = HybridParams()
 IMPROVED = HybridParams(dwell=0.3, blend_time=0.1, bumpless=True, lane_debounce=0.1, anticipate=0.5, vision_gate=True,
-                        map_agreement=0.5, dead_reckoning=True, foresee=True, room_min=0.1, stanley="stanley-plus")
+                        map_agreement=0.5, dead_reckoning=True, foresee=True, room_min=0.1, stanley="stanley-plus",
+                        fix_check=True, minimal_risk_stop=True)
 AGREEMENT_AT = 10.0  # [m] ahead of the rear axle, where the vision path and the map path are compared
 
 
@@ -260,6 +263,10 @@ class Hybrid:
                 fix = gnss_pose(obs, client.lever_x, client.utm_zone, client.params)
             except HybridtrackError:
                 fix = None
+        if fix is not None and self.dr is not None and self.dr.yaw_correction:
+            fix = fix._replace(yaw=fix.yaw - self.dr.yaw_correction)  # the IMU's bias the RTK track shows
+        if fix is not None and self.p.fix_check and self.dr is not None and not self.dr.plausible(obs, fix):
+            gps_ok, fix = False, None  # RTK fixed, but not where the car can be: a multipath jump, a frozen output
         if eq7 and fix is not None and self.p.map_agreement > 0.0:
             eq7 = agrees_with_map(obs.lanes, obs.t, obs.speed, self.hdmap, self.station, fix, self.p.map_agreement)
         dr_ok = False
@@ -289,7 +296,7 @@ class Hybrid:
         cmd = self._last.get(wanted)
         if cmd is None or cmd.steer is None:
             reason = "degraded: GPS unreliable and no vision path" if not gps_ok else (cmd.reason if cmd else "")
-            return SteeringCommand(None, source=wanted, reason=reason)
+            return self._minimal_risk_stop(obs, reason) or SteeringCommand(None, source=wanted, reason=reason)
         steer = cmd.steer
         if self.p.anticipate > 0.0:
             coming = self._last.get(select(gps_ok, not complex_road, lanes_ok))
@@ -301,6 +308,26 @@ class Hybrid:
                 self._blend_from = None
         self._steer = steer
         return SteeringCommand(steer, source=wanted, reason=why)
+
+    def _minimal_risk_stop(self, obs: Observation, why: str) -> SteeringCommand | None:
+        """Nothing to trust (``minimal_risk_stop``): brake to a standstill steering pp-gps on the
+        dead-reckoned pose, trusted or not (the best estimate there is: over a stopping distance
+        its error stays small), rather than holding the last steering; None without any estimate."""
+        if not self.p.minimal_risk_stop or self.dr is None or self.dr.z is None:
+            return None
+        client = self.trackers["pp-gps"].client
+        source = client.pose_source
+        client.pose_source = self.dr.best_guess
+        try:
+            cmd = self.trackers["pp-gps"].command(obs)
+        except HybridtrackError:
+            return None
+        finally:
+            client.pose_source = source
+        if cmd.steer is None:
+            return None
+        self._steer = cmd.steer
+        return SteeringCommand(cmd.steer, source="pp-gps", reason=f"minimal-risk stop ({why})", stop=True)
 
     def _lanes_ok(self, obs: Observation, ok: bool) -> bool:
         """Equation 7 (``ok``), with a short debounce while a vision path still exists: one outlier

@@ -3,14 +3,12 @@
 Every tracker is judged against the reference driver on the same scenario and seed: the
 reference drives once, with every other tracker in shadow mode (shadow RMSE(steer)), then each
 tracker drives on its own (RMSE(steer) against the reference's steering at the same station).
-The bench spreads these runs over a process pool.
+The bench spreads these runs over an executor: a local process pool, or Ray (scale/).
 """
 
 from __future__ import annotations
 
-import os
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -19,6 +17,7 @@ import numpy as np
 from hybridtrack.bags import recording
 from hybridtrack.maps.scenario import Scenario, load_scenario
 from hybridtrack.metrics import summarize
+from hybridtrack.scale import make_executor
 from hybridtrack.sim.result import SimResult
 from hybridtrack.sim.simulator import simulate
 from hybridtrack.trackers.registry import resolve
@@ -88,11 +87,11 @@ def _tracker_task(args) -> tuple[str, str, dict, SimResult | None]:
 def run_bench(scenarios: list[str], trackers: list[str], seed: int = 0, perception: str = "oracle",
               workers: int | None = None, plots: str | Path | None = None,
               progress: Callable[[int, int, str], None] | None = None,
-              record: str | Path | None = None) -> list[dict]:
+              record: str | Path | None = None, executor: str = "local", address: str | None = None) -> list[dict]:
     """Every tracker on every scenario; returns the JSON records in (scenario, tracker) order.
-    ``record``: a folder to write every tracker's drive into, one bag each."""
+    ``record``: a folder to write every tracker's drive into, one bag each; ``executor``: ``local``
+    (``workers`` processes) or ``ray`` (``address``: a cluster's)."""
     _check_names(scenarios, trackers)
-    workers = workers or min(2, os.cpu_count() or 1)
     total = len(scenarios) * len(trackers) + (0 if REFERENCE in trackers else len(scenarios))
     done = 0
     records: dict[tuple[str, str], dict] = {}
@@ -100,31 +99,28 @@ def run_bench(scenarios: list[str], trackers: list[str], seed: int = 0, percepti
     shadows: dict[str, dict] = {}
     results: dict[tuple[str, str], SimResult] = {}
     keep = plots is not None
-    pool = ProcessPoolExecutor(max_workers=workers) if workers > 1 else None
-    mapper = pool.map if pool else map
-    try:
+
+    def tick(what: str) -> None:
+        nonlocal done
+        done += 1
+        if progress:
+            progress(done, total, what)
+
+    with make_executor(executor, workers, address) as ex:
         ref_tasks = [(s, trackers, seed, perception, keep and REFERENCE in trackers, record) for s in scenarios]
-        for scenario, rec, sh, ref, res in mapper(_reference_task, ref_tasks):
+        for scenario, rec, sh, ref, res in ex.map(_reference_task, ref_tasks,
+                                                  lambda i, out: tick(f"{out[0]} / {REFERENCE}")):
             refs[scenario], shadows[scenario] = ref, sh
             if REFERENCE in trackers:
                 records[(scenario, REFERENCE)] = rec
             if res is not None:
                 results[(scenario, REFERENCE)] = res
-            done += 1
-            if progress:
-                progress(done, total, f"{scenario} / {REFERENCE}")
         tasks = [(s, t, seed, perception, refs[s], shadows[s].get(t), keep, record)
                  for s in scenarios for t in trackers if t != REFERENCE]
-        for scenario, tracker, rec, res in mapper(_tracker_task, tasks):
+        for scenario, tracker, rec, res in ex.map(_tracker_task, tasks, lambda i, out: tick(f"{out[0]} / {out[1]}")):
             records[(scenario, tracker)] = rec
-            done += 1
-            if progress:
-                progress(done, total, f"{scenario} / {tracker}")
             if res is not None:
                 results[(scenario, tracker)] = res
-    finally:
-        if pool:
-            pool.shutdown()
     if keep:
         from hybridtrack.sim.plots import plot_scenario_comparison, plot_timeline
 

@@ -98,23 +98,32 @@ class SimulatedGnss:
         return rng.normal(0.0, c.rtk_sigma, 2)
 
     def measure(self, t: float, x: float, y: float, speed: float, yaw: float,
-                zone: GnssZone | None) -> list[str]:
-        """GGA and RMC lines for the antenna at (x, y) UTM at time t [s]."""
+                zone: GnssZone | None, tamper=None) -> list[str]:
+        """GGA and RMC lines for the antenna at (x, y) UTM at time t [s]. ``tamper``: what the active
+        faults do to this epoch (faults/inject.py GnssTamper), or None."""
         err = self._step_error(t, 1.0 / self.config.rate_hz, zone)
-        if zone is not None and zone.freeze:
+        quality, hdop = self.quality, self.hdop
+        if tamper is not None:
+            err = err + tamper.offset
+            if tamper.float_quality and quality == QUALITY_RTK_FIXED:
+                quality = QUALITY_RTK_FLOAT
+            if tamper.hdop is not None:
+                hdop = max(hdop, tamper.hdop)
+        if (zone is not None and zone.freeze) or (tamper is not None and tamper.freeze):
             if self._frozen is None:
                 self._frozen = (x + err[0], y + err[1])
             mx, my = self._frozen
         else:
+            self._frozen = None if zone is None else self._frozen
             mx, my = x + err[0], y + err[1]
         when = SIM_EPOCH + dt.timedelta(seconds=t)
         tod = when.hour * 3600 + when.minute * 60 + when.second + when.microsecond * 1e-6
-        if self.quality == QUALITY_NONE:
+        if quality == QUALITY_NONE:
             lat = lon = None
         else:
             lat, lon = utm_to_wgs84(mx, my, self.zone_number)
         sats = self.config.satellites_nominal if zone is None else 5
-        gga = format_gga(tod, lat, lon, self.quality, self.hdop, sats)
+        gga = format_gga(tod, lat, lon, quality, hdop, sats)
         course = yaw_to_course_deg(yaw)
         rmc = format_rmc(tod, when.date(), lat, lon, max(speed, 0.0), course, lat is not None)
         return [self._damage(line) for line in (gga, rmc)]

@@ -18,8 +18,10 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from hybridtrack.errors import HybridtrackError, PluginError
+from hybridtrack.faults.inject import FaultInjector
+from hybridtrack.faults.model import Fault, FaultSchedule, scene_key
 from hybridtrack.geo import fix_to_utm
-from hybridtrack.maps.scenario import Scenario, load_scenario
+from hybridtrack.maps.scenario import GnssZone, Scenario, load_scenario
 from hybridtrack.perception.render import RgbCamera
 from hybridtrack.sensors.camera import CameraFaults, CameraModel
 from hybridtrack.sensors.gnss import GnssConfig, SimulatedGnss, rear_axle_to_antenna, sim_time_of
@@ -37,6 +39,7 @@ from hybridtrack.vehicle.models import Idx, VehicleModel
 from hybridtrack.vehicle.params import IONIQ_ELECTRIC_2020, VehicleParams
 
 RUNOUT = 30.0  # [m] the last metres of a route are map run-out: a run is complete before them
+OUTAGE = GnssZone(start=0.0, end=0.0, quality=0, hdop=99.0, drift=0.0)  # a gnss_outage fault, as the receiver sees it
 
 
 @dataclass(frozen=True)
@@ -55,19 +58,21 @@ class SimConfig:
     max_time: float = 600.0  # [s]
 
 
-def _seeded(seed: int, n: int) -> list[np.random.Generator]:
-    """Independent generators per noise source, all from one seed."""
-    return [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(n)]
+def _seeded(seed: int, scenario: str, n: int) -> list[np.random.Generator]:
+    """Independent generators per noise source, from the seed and the scenario's name (no stream
+    is shared between scenes)."""
+    return [np.random.default_rng(s) for s in np.random.SeedSequence([seed, scene_key(scenario)]).spawn(n)]
 
 
 def simulate(scenario: Scenario | str, tracker: str | Tracker, seed: int = 0, *,
              perception: str = "oracle", shadows: list[str] | None = None,
              vehicle: VehicleParams = IONIQ_ELECTRIC_2020, config: SimConfig | None = None,
-             lane_pipeline=None, taps: list | None = None) -> SimResult:
+             lane_pipeline=None, taps: list | None = None, faults: FaultSchedule | list[Fault] | None = None
+             ) -> SimResult:
     """Run one closed-loop drive of ``tracker`` on ``scenario`` and return its SimResult
     (``Simulator(...).run()``; the arguments are the Simulator's)."""
     return Simulator(scenario, tracker, seed, perception=perception, shadows=shadows, vehicle=vehicle,
-                     config=config, lane_pipeline=lane_pipeline, taps=taps).run()
+                     config=config, lane_pipeline=lane_pipeline, taps=taps, faults=faults).run()
 
 
 class Recorder:
@@ -102,7 +107,9 @@ class Simulator:
     every message (a bag recorder, bags/recorder.py), called as ``start(sim)``, ``frame(arrival,
     frame)`` when a camera frame is taken, ``imu(t, sample)`` and ``nmea(t, line, fix)`` when a
     sample or sentence arrives (``fix``: what the GNSS driver read from it, or None),
-    ``control(t, wheel_speed, state, commands)`` every cycle, and ``finish(sim)``.
+    ``control(t, wheel_speed, state, commands)`` every cycle, and ``finish(sim)``. ``faults``: fault
+    events (a FaultSchedule or a list of Fault) on top of the scenario's own (its ``faults:`` key);
+    a command with ``stop`` set is a tracker's minimal-risk stop: it steers, and the car brakes.
 
     Examples
     --------
@@ -118,7 +125,7 @@ class Simulator:
     def __init__(self, scenario: Scenario | str, tracker: str | Tracker, seed: int = 0, *,
                  perception: str = "oracle", shadows: list[str] | None = None,
                  vehicle: VehicleParams = IONIQ_ELECTRIC_2020, config: SimConfig | None = None, lane_pipeline=None,
-                 taps: list | None = None):
+                 taps: list | None = None, faults: FaultSchedule | list[Fault] | None = None):
         cfg = self.cfg = config or SimConfig()
         sc = self.scenario = load_scenario(scenario) if isinstance(scenario, str) else scenario
         check_perception(perception)  # before anything is built, with or without a camera
@@ -138,10 +145,14 @@ class Simulator:
             lane_pipeline = make_frame_pipeline(vehicle, perception)
         self.lane_pipeline = lane_pipeline
 
-        rng_gnss, rng_imu, rng_cam, self.rng_wheel = _seeded(seed, 4)
+        rng_gnss, rng_imu, rng_cam, self.rng_wheel = _seeded(seed, sc.name, 4)
+        events = [*sc.faults, *(faults.faults if isinstance(faults, FaultSchedule) else faults or ())]
+        self.fault_events = events
+        self.injector = FaultInjector(events, seed, sc.name) if events else None
         hdmap = self.hdmap = sc.hdmap
         self.model = VehicleModel(vehicle, cfg.vehicle_model)
-        self.actuator = SteeringActuator(vehicle, cfg.dt)
+        self.actuator = SteeringActuator(vehicle, cfg.dt,
+                                         self.injector.max_actuator_delay() if self.injector else 0.0)
         self.speed_ctl = SpeedController(hdmap.speed_limit, cfg.speed)
         self.gnss = SimulatedGnss(cfg.gnss, rng_gnss, sc.utm_zone)
         self.imu = SimulatedImu(cfg.imu, rng_imu)
@@ -240,6 +251,8 @@ class Simulator:
             self._control(tick, t, state, proj)
             # --- record, then integrate ---
             self.recorder.add(t, state, self.steer_cmd, self.accel, proj, self.active, self.safe, self.latest_fix)
+            if self.injector is not None:
+                self.actuator.degrade(*self.injector.actuator(t))
             self.actuator.push(self.steer_cmd)
             bank = float(hdmap.bank[proj.index])
             self.state_vec = self.model.step(self.state_vec, self.actuator.rate(self.state_vec[Idx.steer]),
@@ -256,20 +269,32 @@ class Simulator:
 
     def _sense(self, tick: int, t: float, state, proj) -> None:
         """Measure now, deliver after the latency."""
-        cfg, queue = self.cfg, self.queue
+        cfg, queue, inj = self.cfg, self.queue, self.injector
         if tick % self.imu_every == 0:
             sample = self.imu.measure(t, state.yaw, state.yaw_rate)
+            if inj is not None:
+                sample = inj.imu(t, sample)
             heapq.heappush(queue, (t + cfg.imu.latency, self.seq, "imu", sample))
             self.seq += 1
         if tick % self.gnss_every == 0:
             ax, ay = rear_axle_to_antenna(state.x, state.y, state.yaw, self.vehicle.gnss_x)
-            lines = self.gnss.measure(t, ax, ay, state.v, state.yaw, self.scenario.gnss_zone_at(proj.s))
-            heapq.heappush(queue, (t + cfg.gnss.latency, self.seq, "gnss", lines))
+            zone = self.scenario.gnss_zone_at(proj.s)
+            if inj is None:
+                lines = self.gnss.measure(t, ax, ay, state.v, state.yaw, zone)
+                late = 0.0
+            else:
+                zone = OUTAGE if inj.gnss_outage(t) else zone
+                lines, late = inj.nmea(t, self.gnss.measure(t, ax, ay, state.v, state.yaw, zone, inj.gnss(t)))
+            heapq.heappush(queue, (t + cfg.gnss.latency + late, self.seq, "gnss", lines))
             self.seq += 1
         if self.use_camera and tick % cfg.camera_every == 0:
             # the frame is processed now, while its image is hot in the cache, and its result delivered
             # after the latency: the same results in the same order as processing it on arrival
             frame = self.oracle.render(t, state.x, state.y, state.yaw, proj.s, proj.lateral)
+            late = 0.0
+            if inj is not None:
+                frame = replace(frame, labels=None, image=None) if inj.camera_dropped(t) else inj.frame(t, frame)
+                late = inj.camera_delay(t)
             if self.taps and not frame.dropped:
                 for tap in self.taps:
                     tap.frame(t + cfg.camera_latency, frame)
@@ -277,8 +302,9 @@ class Simulator:
                 measured = None
             else:
                 t_lanes = time.perf_counter()
-                measured = (self.lane_pipeline(frame), (time.perf_counter() - t_lanes) * 1e3)
-            heapq.heappush(queue, (t + cfg.camera_latency, self.seq, "camera", measured))
+                lanes = self.lane_pipeline(frame)
+                measured = (lanes if inj is None else inj.lanes(t, lanes), (time.perf_counter() - t_lanes) * 1e3)
+            heapq.heappush(queue, (t + cfg.camera_latency + late, self.seq, "camera", measured))
             self.seq += 1
         reader = self.reader
         while queue and queue[0][0] <= t + 1e-9:
@@ -311,6 +337,8 @@ class Simulator:
         driver's becomes the steering, or the safe state takes over; then the speed command."""
         cfg, driver, label = self.cfg, self.driver, self.label
         wheel = max(state.v + float(self.rng_wheel.normal(0.0, cfg.wheel_speed_sigma)), 0.0)
+        if self.injector is not None:
+            wheel = self.injector.wheel(t, wheel)
         obs = blind = None
         steer_cmd, safe = self.steer_cmd, self.safe
         ran = {} if self.taps else None  # label -> command, for the taps
@@ -342,7 +370,10 @@ class Simulator:
             if trk is driver:
                 self.control_t.append(t)
                 self.control_us.append(elapsed)
-                if cmd.ok:
+                if cmd.ok and cmd.stop:  # the tracker's own minimal-risk stop: it steers, the car brakes
+                    steer_cmd, self.last_ok_t = cmd.steer, t
+                    safe = max(safe, SafeState.MINIMAL_RISK_STOP)
+                elif cmd.ok:
                     steer_cmd, self.last_ok_t, safe = cmd.steer, t, SafeState.TRACKING
                     src = cmd.source or driver.name
                     if src not in self.active_names:

@@ -42,6 +42,7 @@ class SteeringCommand(NamedTuple):  # a tuple: made every cycle, several times f
     steer: float | None  # [rad] road-wheel angle, None = no command this cycle
     source: str = ""  # the tracker that produced it (the observer names the one it chose)
     reason: str = ""  # why there is no command, or why this tracker was chosen
+    stop: bool = False  # a minimal-risk stop: steer with this, and bring the car to a standstill
 
     @property
     def ok(self) -> bool:

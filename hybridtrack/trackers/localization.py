@@ -8,6 +8,7 @@ carried forward from the fix's time stamp to now with the wheel speed (dead reck
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -131,6 +132,18 @@ class DeadReckoningParams:
     max_time: float = 90.0  # [s] since the last reliable fix
     ahead_time: float = 2.5  # [s] the road ahead whose turn makes the error along the road count across it
     ahead_min: float = 20.0  # [m]
+    # faults (docs/faults.md): a fix is checked against the pose the filter expects, and the IMU's
+    # yaw against the course of the RTK track
+    fix_gate: float = 0.5  # [m] a fix further than this plus 4 sigma from the expected pose is not believed
+    course_aiding: bool = True  # learn the IMU yaw bias from the course of the last second of RTK fixes
+    course_window: float = 1.0  # [s] the chord of the RTK track whose direction is compared with the IMU yaw
+    course_min_distance: float = 3.0  # [m] a shorter chord (slow driving) is not used
+    course_walk: float = math.radians(0.3)  # [rad / sqrt(s)] how fast a faulty IMU's bias may move (drift)
+    slip_error: float = 0.5  # [-] the share of the modelled rear-axle slip that may be wrong (a chord's error)
+    bias_min: float = math.radians(0.5)  # [rad] a smaller bias is within the IMU's accuracy: left alone
+    course_sigma: float = math.radians(0.3)  # [rad] one chord's course (overlapping chords: inflated)
+    bias_outlier: float = 4.0  # [sigma] chord courses this far from the learned bias are a bias step ...
+    bias_step_after: int = 5  # ... after this many in a row: the bias is learned afresh
 
 
 class DeadReckoning:
@@ -162,6 +175,11 @@ class DeadReckoning:
         self.last_fix_t = -math.inf
         self.source = "none"  # "gnss", "dead reckoning" or "none"
         self._lane_stamp = None
+        self._track: deque = deque()  # (t, x, y) of the rear axle at the fixes taken, for the course
+        self._courses: deque = deque()  # the IMU yaw at each of them
+        self._bias_outliers = 0
+        self.heading_bias, self.bias_var, self._bias_t = 0.0, self.p.heading_sigma**2, 0.0  # from the track
+        self.rejected_fixes = 0  # fixes that failed the plausibility check
 
     @property
     def sigma(self) -> float:
@@ -216,6 +234,9 @@ class DeadReckoning:
             else:
                 self._correct((1.0, 0.0, 0.0), fix.x - self.z[0], r)
                 self._correct((0.0, 1.0, 0.0), fix.y - self.z[1], r)
+                if self.p.course_aiding:
+                    slip = self.rear_slip_gain * obs.speed * imu.yaw_rate
+                    self._aid_course(obs.t, fix, imu.yaw - slip, slip)
             self.last_fix_t, self.source = obs.t, "gnss"
             self.s = self.hdmap.project(fix.x, fix.y, self.s).s
             return
@@ -237,6 +258,64 @@ class DeadReckoning:
             hph = h[0] * (P[0][0] * h[0] + P[0][1] * h[1]) + h[1] * (P[1][0] * h[0] + P[1][1] * h[1])
             if innovation * innovation <= self.p.vision_gate**2 * (hph + r):
                 self._correct(h, innovation, r)
+
+    def plausible(self, obs: Observation, fix: Pose) -> bool:
+        """Whether a fix agrees with the pose the filter expects now (within ``fix_gate`` plus 4 sigma
+        of the filter's position): a multipath jump that keeps RTK fixed, or a frozen receiver
+        output, does not. With nothing to compare (no estimate yet, or one not trusted) a fix is
+        believed. A rejected fix is counted in ``rejected_fixes``."""
+        if self.z is None or not self.trusted or not self._imu_fresh(obs) or not math.isfinite(obs.speed):
+            return True
+        dt = max(obs.t - self.t, 0.0)
+        imu = obs.imu
+        course = imu.yaw - self.z[2] - self.rear_slip_gain * obs.speed * imu.yaw_rate
+        x = self.z[0] + obs.speed * dt * math.cos(course)
+        y = self.z[1] + obs.speed * dt * math.sin(course)
+        sigma = math.sqrt(max(self.P[0][0] + self.P[1][1], 0.0))
+        ok = math.hypot(fix.x - x, fix.y - y) <= self.p.fix_gate + 4.0 * sigma
+        if not ok:
+            self.rejected_fixes += 1
+        return ok
+
+    def _aid_course(self, t: float, fix: Pose, course: float, slip: float) -> None:
+        """The IMU yaw bias from the RTK track: the chord of the last ``course_window`` seconds of
+        fixes against the mean course the IMU gives over it (its yaw less the rear axle's slip
+        ``slip``; for a constant turn rate the two agree), filtered with the bias's random walk; a
+        chord counts less the more slip it has (the slip model's error, ``slip_error`` of it). A
+        run of chords far from the estimate is a bias step: it is then learned afresh. Kept apart
+        from the filter's own bias state, which also absorbs what the position fixes show."""
+        track, courses, p = self._track, self._courses, self.p
+        track.append((t, fix.x, fix.y, slip))
+        courses.append(course)
+        while track and track[0][0] < t - p.course_window - 1e-6:
+            track.popleft()
+            courses.popleft()
+        t0, x0, y0, _ = track[0]
+        if math.hypot(fix.x - x0, fix.y - y0) < p.course_min_distance or t - t0 < 0.9 * p.course_window:
+            return
+        chord = math.atan2(fix.y - y0, fix.x - x0)
+        worst_slip = max(abs(e[3]) for e in track)
+        measured = wrap_angle(math.atan2(sum(map(math.sin, courses)), sum(map(math.cos, courses))) - chord)
+        var = self.bias_var + p.course_walk**2 * max(t - self._bias_t, 0.0)
+        self._bias_t = t
+        innovation = wrap_angle(measured - self.heading_bias)
+        r = (3.0 * p.course_sigma) ** 2 + (p.slip_error * worst_slip) ** 2  # overlapping chords: inflated
+        if innovation * innovation > p.bias_outlier**2 * (var + r):
+            self._bias_outliers += 1
+            if self._bias_outliers < p.bias_step_after:
+                self.bias_var = var
+                return
+            var = max(var, innovation * innovation)  # a step: learn it afresh
+        self._bias_outliers = 0
+        k = var / (var + r)
+        self.heading_bias += k * innovation
+        self.bias_var = (1.0 - k) * var
+
+    @property
+    def yaw_correction(self) -> float:
+        """[rad] what the GNSS pose's heading takes off the IMU yaw: the bias the RTK track shows
+        when it is beyond the IMU's own accuracy (``bias_min``), else nothing."""
+        return self.heading_bias if abs(self.heading_bias) > self.p.bias_min else 0.0
 
     def _imu_fresh(self, obs: Observation) -> bool:
         imu = obs.imu
@@ -275,17 +354,31 @@ class DeadReckoning:
             self.z[i] += k[i] * innovation
         self.P = [[P[i][j] - k[i] * ph[j] for j in range(3)] for i in range(3)]
 
+    def best_guess(self, obs: Observation) -> Pose:
+        """The dead-reckoned pose now even when it is no longer trusted (a minimal-risk stop steers
+        on it: the best estimate there is); ObservationError without any estimate."""
+        if self.z is None:
+            raise ObservationError("no pose: no reliable GNSS fix yet")
+        return self._reckoned(obs)
+
     def pose(self, obs: Observation) -> Pose:
         """The pose now, for the GPS trackers; ObservationError when it is not trusted."""
         if self.source == "gnss":
             if self._fix is not None and self._fix[0] == obs.t:
-                return self._fix[1]
-            return gnss_pose(obs, self.lever_x, self.utm_zone, self.gnss)
+                pose = self._fix[1]
+            else:
+                pose = gnss_pose(obs, self.lever_x, self.utm_zone, self.gnss)
+            if self.yaw_correction:  # the IMU yaw less the bias the RTK track shows
+                pose = pose._replace(yaw=pose.yaw - self.yaw_correction)
+            return pose
         if not self.trusted:
             if self.source == "none":
                 raise ObservationError("no pose: no reliable GNSS fix yet")
             raise ObservationError(f"dead-reckoned pose not trusted ({self.sigma:.2f} m 1-sigma, "
                                    f"{obs.t - self.last_fix_t:.0f} s since the last reliable fix)")
+        return self._reckoned(obs)
+
+    def _reckoned(self, obs: Observation) -> Pose:
         imu = obs.imu
         if not self._imu_fresh(obs):
             raise ObservationError("no dead-reckoned pose: no fresh IMU sample")

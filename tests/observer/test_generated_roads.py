@@ -10,7 +10,7 @@ ROADS = [  # (profile, road seed < 1000): what goes wrong for hybrid-paper
     ("mixed", 9),  # pp-vision kept in a 38 m curve at 29 km/h: it cuts the entry and runs wide at the exit
     ("mixed", 3),  # an intersection while RTK is still reacquiring: nothing reliable, dead reckoning bridges it
     ("urban", 0),
-    ("rural", 14),
+    ("rural", 15),
 ]
 
 

@@ -1,0 +1,121 @@
+"""What each fault does to the measurements, and how a faulted run ends (in lane, safe stop, left the lane)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from hybridtrack.campaign.faults import outcome_of
+from hybridtrack.faults import Fault, FaultInjector
+from hybridtrack.geo import fix_to_utm
+from hybridtrack.lanes.pipeline import LaneResult
+from hybridtrack.sensors.gnss import GnssConfig, SimulatedGnss
+from hybridtrack.sensors.imu import ImuSample
+from hybridtrack.sensors.nmea import NmeaReader
+from hybridtrack.sim.result import SafeState
+from hybridtrack.sim.simulator import OUTAGE, simulate
+from hybridtrack.vehicle import IONIQ_ELECTRIC_2020
+from hybridtrack.vehicle.actuator import SteeringActuator
+
+X0, Y0 = 350_000.0, 4_000_000.0
+
+
+def _epochs(faults, t_end=3.0, seed=0):
+    """(t, fix) of a receiver standing at (X0, Y0) with the faults, read back through the NMEA reader."""
+    inj = FaultInjector(faults, seed, "test")
+    gnss = SimulatedGnss(GnssConfig(), np.random.default_rng(seed), 52)
+    reader, out = NmeaReader(), []
+    for k in range(int(t_end * 10)):
+        t = 0.1 * k
+        lines, _ = inj.nmea(t, gnss.measure(t, X0, Y0, 5.0, 0.0, OUTAGE if inj.gnss_outage(t) else None, inj.gnss(t)))
+        fix = None
+        for line in lines:
+            fix = reader.feed(line) or fix
+        out.append((t, fix))
+    return out, reader
+
+
+def test_multipath_moves_the_fix_its_magnitude_and_keeps_rtk_fixed():
+    epochs, _ = _epochs([Fault("multipath", 1.0, 1.0, 6.0)])
+    for t, fix in epochs:
+        x, y = fix_to_utm(fix, 52)
+        err = math.hypot(x - X0, y - Y0)
+        assert fix.quality == 4
+        assert (5.9 < err < 6.1) if 1.0 <= t < 2.0 else err < 0.1
+
+
+def test_an_outage_gives_no_position_then_rtk_float_until_reacquired():
+    epochs, _ = _epochs([Fault("gnss_outage", 0.5, 1.0)], t_end=4.0)
+    q = {round(t, 1): fix.quality for t, fix in epochs}
+    assert q[0.2] == 4 and q[1.0] == 0 and q[2.0] == 5 and q[3.9] == 5  # RTK fixed only after 10-60 s
+
+
+def test_rtk_flapping_alternates_fixed_and_float():
+    epochs, _ = _epochs([Fault("rtk_flap", 0.0, 20.0, 0.5)], t_end=20.0)
+    qualities = [fix.quality for _, fix in epochs]
+    assert {4, 5} <= set(qualities)
+    assert sum(a != b for a, b in zip(qualities, qualities[1:], strict=False)) >= 10
+
+
+def test_a_frozen_fix_repeats_its_position_with_fresh_times():
+    epochs, _ = _epochs([Fault("frozen_fix", 1.0, 1.0)])
+    frozen = [(fix.time_of_day, fix_to_utm(fix, 52)) for t, fix in epochs if 1.0 <= t < 2.0]
+    assert len({p for _, p in frozen}) == 1 and len({tod for tod, _ in frozen}) == len(frozen)
+
+
+def test_a_corrupt_burst_is_rejected_by_the_reader_and_a_hdop_spike_is_reported():
+    epochs, reader = _epochs([Fault("nmea_corrupt", 1.0, 1.0, 1.0), Fault("hdop_spike", 2.0, 0.5, 9.0)])
+    assert reader.rejected == 20  # every GGA and RMC of the burst: damaged or truncated
+    assert all(fix is None for t, fix in epochs if 1.0 <= t < 2.0)
+    assert all(fix.hdop >= 9.0 for t, fix in epochs if 2.0 <= t < 2.5)
+
+
+def test_nmea_delay_and_frame_delay_are_extra_latency():
+    inj = FaultInjector([Fault("nmea_delay", 1.0, 1.0, 0.8), Fault("frame_delay", 1.0, 1.0, 0.2)], 0, "test")
+    assert inj.nmea(1.5, ["x"])[1] == 0.8 and inj.nmea(2.5, ["x"])[1] == 0.0
+    assert inj.camera_delay(1.5) == 0.2 and inj.camera_delay(0.5) == 0.0
+
+
+def test_camera_faults_erase_or_add_lane_pixels():
+    from hybridtrack.sensors.camera import LaneFrame
+
+    labels = np.zeros((590, 1640), np.uint8)
+    labels[300:, 700:720] = 2
+    frame = LaneFrame(0.0, labels, 2)
+    occluded = FaultInjector([Fault("occlusion", 0.0, 1.0, 0.5)], 0, "t").frame(0.5, frame)
+    assert (occluded.labels[300:, 700:720] == 0).all() and (labels[300:, 700:720] == 2).all()  # a copy
+    blobs = FaultInjector([Fault("false_blobs", 0.0, 1.0, 4.0)], 0, "t").frame(0.5, LaneFrame(0.0, labels * 0, 0))
+    assert blobs.labels.any()
+    assert FaultInjector([Fault("camera_dropout", 0.0, 1.0)], 0, "t").camera_dropped(0.5)
+
+
+def test_a_wrong_lane_path_is_shifted_one_lane_width_and_fails_equation_7():
+    path = np.column_stack([np.linspace(2.0, 20.0, 31), np.zeros(31)])
+    res = LaneResult(path=path, lane_reliability=1, offset_at_vehicle=0.0, lanes=(), lane_width=3.5, source="both")
+    out = FaultInjector([Fault("wrong_lane", 0.0, 1.0, 1.0)], 0, "t").lanes(0.5, res)
+    assert abs(abs(out.path[0, 1]) - 3.5) < 1e-9 and out.lane_reliability == 0
+
+
+def test_imu_bias_wheel_dropout_and_a_slower_steering():
+    inj = FaultInjector([Fault("imu_bias_step", 1.0, 5.0, 2.0), Fault("wheel_dropout", 2.0, 1.0),
+                         Fault("actuator_delay", 0.0, 1.0, 0.2), Fault("actuator_rate", 0.0, 1.0, 0.5)], 0, "t")
+    assert inj.imu(1.5, ImuSample(1.5, 0.1, 0.0)).yaw == pytest.approx(0.1 + math.radians(2.0))
+    assert inj.wheel(1.9, 7.0) == 7.0 and inj.wheel(2.5, 3.0) == 7.0 and inj.wheel(3.5, 3.0) == 3.0
+    act = SteeringActuator(IONIQ_ELECTRIC_2020, 0.01, inj.max_actuator_delay())
+    act.degrade(*inj.actuator(0.5))
+    for _ in range(25):
+        act.push(0.1)
+    assert act.delayed_command == 0.0  # 0.2 s more dead time: the command is not through after 0.25 s
+    assert abs(act.rate(-1.0)) == pytest.approx(0.5 * IONIQ_ELECTRIC_2020.max_steer_rate)
+
+
+def test_a_long_outage_ends_a_gps_trackers_drive_in_a_safe_stop():
+    res = simulate("straight", "pp-gps", 0, faults=[Fault("gnss_outage", 3.0, 60.0)])
+    assert outcome_of(res) == "safe_stop"
+    assert SafeState.MINIMAL_RISK_STOP in set(res.safe_state.tolist())
+
+
+def test_a_multipath_jump_believed_takes_pp_gps_out_of_its_lane_and_faults_from_the_file_are_applied():
+    res = simulate("straight", "pp-gps", 0, faults=[Fault("multipath", 4.0, 3.0, 10.0)])
+    assert outcome_of(res) == "left_lane"
+    assert outcome_of(simulate("straight", "pp-gps", 0)) == "in_lane"
