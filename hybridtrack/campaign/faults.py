@@ -32,6 +32,10 @@ WORST = 10  # schedules listed as the worst
 RECENT = 5.0  # [s] a failed run's record names the faults active in this time before it ended
 
 
+class FaultCampaignError(HybridtrackError):
+    """A fault campaign that cannot start: bad counts, unknown names."""
+
+
 def drive_time(sc: Scenario) -> float:
     """[s] how long a drive of ``sc`` takes at its speed profile (where the schedule's events fall)."""
     hd = sc.hdmap
@@ -108,10 +112,6 @@ def summarize_faults(records: list[dict], trackers: list[str]) -> dict:
                                    f"--intensity {r['intensity']} --tracker {r['tracker']}"}
                         for r in bad[:WORST]]
     return summary
-
-
-class FaultCampaignError(HybridtrackError):
-    """A fault campaign that cannot start: bad counts, unknown names."""
 
 
 def run_faults(scenarios: list[str], trackers: list[str], runs: int = 100, seed: int = 0,

@@ -45,7 +45,7 @@ class _Event:
 class FaultInjector:
     """The events of one run, asked by the simulator at each sample. ``faults``: the run's events
     (a scenario's own and a drawn schedule's), ``seed`` and ``scenario``: where their streams come
-    from. Every method is the identity outside the events' windows."""
+    from. Every method is the identity outside the events' windows (but for the bias an imu_drift built up)."""
 
     def __init__(self, faults, seed: int, scenario: str):
         self.events = [_Event(f, fault_rng(seed, scenario, i)) for i, f in enumerate(faults)]
@@ -53,16 +53,9 @@ class FaultInjector:
         for e in self.events:
             self._by_kind.setdefault(e.fault.kind, []).append(e)
         self._last_wheel = 0.0
-        self.ends = max((e.fault.end for e in self.events), default=0.0)
-
-    def __bool__(self) -> bool:
-        return bool(self.events)
 
     def _active(self, kind: str, t: float) -> list[_Event]:
         return [e for e in self._by_kind.get(kind, ()) if e.fault.active(t)]
-
-    def has(self, *kinds: str) -> bool:
-        return any(k in self._by_kind for k in kinds)
 
     # --- GNSS ------------------------------------------------------------------------------
     def gnss_outage(self, t: float) -> bool:

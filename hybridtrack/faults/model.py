@@ -124,15 +124,13 @@ class Fault:
 
 
 def _allowed(kind: str) -> tuple[float, float]:
-    """The magnitudes a fault of ``kind`` may have when written by hand (a little beyond the drawn range)."""
-    lo, hi = KINDS[kind].magnitude
-    if kind in ("multipath", "hdop_spike"):
-        return lo * 0.0, hi * 5.0
+    """The magnitudes a hand-written fault of ``kind`` may have: shares stay in [0, 1], a wrong
+    lane is -2 to 2 lanes (its sign the side), the rest from 0 to five times the drawn range."""
     if kind in ("nmea_corrupt", "actuator_rate", "occlusion", "glare"):
         return 0.0, 1.0
     if kind == "wrong_lane":
         return -2.0, 2.0
-    return 0.0, max(hi * 5.0, 0.0)
+    return 0.0, 5.0 * KINDS[kind].magnitude[1]
 
 
 @dataclass(frozen=True)

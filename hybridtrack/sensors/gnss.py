@@ -114,7 +114,8 @@ class SimulatedGnss:
                 self._frozen = (x + err[0], y + err[1])
             mx, my = self._frozen
         else:
-            self._frozen = None if zone is None else self._frozen
+            if zone is None:
+                self._frozen = None  # a frozen_fix fault over
             mx, my = x + err[0], y + err[1]
         when = SIM_EPOCH + dt.timedelta(seconds=t)
         tod = when.hour * 3600 + when.minute * 60 + when.second + when.microsecond * 1e-6

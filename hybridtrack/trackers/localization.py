@@ -151,8 +151,10 @@ class DeadReckoning:
     bias). It moves with the wheel speed along the IMU yaw, takes every reliable RTK fix (and
     learns the IMU's bias from them), and, without GNSS, the vehicle's lateral offset in its lane
     from a reliable vision path (a measurement along the route's normal: in curves it also
-    bounds the error along the road). While GPS is reliable the pose it gives is exactly the GNSS
-    pose of ``gnss_pose``; the filter only keeps its estimate ready for the outage."""
+    bounds the error along the road). While GPS is reliable the pose it gives is the GNSS pose of
+    ``gnss_pose``, its heading less the IMU bias the RTK track shows where that is beyond the IMU's
+    accuracy (an IMU fault); the filter keeps its estimate ready for the outage, and checks each
+    fix against it (``plausible``)."""
 
     def __init__(self, hdmap, lever_x: float, utm_zone: int, rear_slip_gain: float = 0.0,
                  gnss: LocalizationParams | None = None, params: DeadReckoningParams | None = None):

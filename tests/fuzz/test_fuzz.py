@@ -7,6 +7,7 @@ Profiles (tests/conftest.py): ``ci`` (the default, a few hundred to a thousand c
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import dataclasses
 import math
@@ -112,6 +113,8 @@ def _roads() -> list[dict]:
 
 
 ROADS = [r for r in _roads() if "parts" not in r]  # (a road made of parts names files: mutated as the others)
+ROADS.append({**ROADS[0], "faults": [{"kind": "multipath", "at": 3.0, "for": 1.0, "magnitude": 4.0},
+                                     {"kind": "camera_dropout", "at": 5.0, "for": 0.5}]})  # the faults: key too
 
 
 def _mutate_tree(tree, data, depth=0):
@@ -280,3 +283,31 @@ def test_every_tracker_and_the_observer_on_random_observation_sequences(data, na
         except HybridtrackError:
             continue
         _limits_ok(cmd)
+
+
+# --- the fault injector ---
+
+@SLOW
+@given(data=st.data())
+def test_any_valid_fault_schedule_keeps_every_measurement_finite(data):
+    from hybridtrack.faults import KINDS, Fault, FaultError, FaultInjector
+    from hybridtrack.sensors.imu import ImuSample
+
+    number = st.one_of(weird, st.floats(0.0, 700.0), st.floats(0.0, 10.0))
+    faults = []
+    for _ in range(data.draw(st.integers(0, 6))):
+        # an impossible event is refused by name: the property is on those that are accepted
+        with contextlib.suppress(FaultError):
+            faults.append(Fault(data.draw(st.sampled_from(list(KINDS))), data.draw(number), data.draw(number),
+                                data.draw(number)))
+    inj = FaultInjector(faults, data.draw(st.integers(0, 2**31)), data.draw(st.text(max_size=8)))
+    for t in data.draw(st.lists(st.floats(0.0, 700.0), min_size=1, max_size=5)):
+        tamper = inj.gnss(t)
+        if tamper is not None:
+            assert all(math.isfinite(v) for v in tamper.offset)
+        lines, late = inj.nmea(t, ["$GPGGA,030000.00,,,,,0,00,99.9,,M,,M,,*6E"])
+        assert math.isfinite(late) and late >= 0.0 and len(lines) == 1
+        assert math.isfinite(inj.imu(t, ImuSample(t, 0.3, 0.0)).yaw)
+        assert math.isfinite(inj.wheel(t, 10.0)) and inj.wheel(t, 10.0) >= 0.0
+        delay, rate = inj.actuator(t)
+        assert delay >= 0.0 and 0.0 <= rate <= 1.0
