@@ -38,7 +38,8 @@ VARIANTS = {  # hybrid and what it is without each of its parts
     "hybrid without dead reckoning": replace(IMPROVED, dead_reckoning=False),
     "hybrid without map agreement": replace(IMPROVED, map_agreement=0.0),
     "hybrid with the paper's Stanley": replace(IMPROVED, stanley="stanley-gps"),
-    "hybrid without the fault checks": replace(IMPROVED, fix_check=False, minimal_risk_stop=False),
+    "hybrid without the fault checks": replace(IMPROVED, fix_check=False, minimal_risk_stop=False,
+                                                      course_aiding=False),
     "hybrid": IMPROVED,
 }
 

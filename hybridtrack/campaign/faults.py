@@ -12,6 +12,7 @@ noise seed ``S + i``: ``--runs 1 --seed S+i`` replays it alone. Outcomes:
 
 from __future__ import annotations
 
+import shlex
 from collections.abc import Callable
 from pathlib import Path
 
@@ -19,7 +20,7 @@ import numpy as np
 
 from hybridtrack.campaign.stats import wilson
 from hybridtrack.errors import HybridtrackError, check_count
-from hybridtrack.faults.model import INTENSITIES, KINDS, FaultError, draw_schedule
+from hybridtrack.faults.model import FIRST_AT, INTENSITIES, KINDS, FaultError, draw_schedule
 from hybridtrack.maps.scenario import Scenario, load_scenario
 from hybridtrack.metrics import summarize
 from hybridtrack.scale import error_text, make_executor
@@ -58,11 +59,12 @@ def outcome_of(res: SimResult) -> str:
 def run_fault(args: tuple) -> dict:
     """One fault run: (scenario, tracker, seed, intensity, kinds, perception) -> its record."""
     scenario, tracker, seed, intensity, kinds, perception = args
-    sc = load_scenario(scenario)
-    schedule = draw_schedule(seed, sc.name, drive_time(sc), intensity, kinds)
-    base = {"scenario": sc.name, "tracker": tracker, "seed": seed, "intensity": intensity,
-            "faults": [f.as_dict() for f in schedule.faults], "kinds": schedule.kinds()}
+    base = {"scenario": Path(scenario).stem, "tracker": tracker, "seed": seed, "intensity": intensity, "faults": [],
+            "kinds": [], "replay": replay_command(scenario, tracker, seed, intensity, kinds, perception)}
     try:
+        sc = load_scenario(scenario)
+        schedule = draw_schedule(seed, sc.name, drive_time(sc), intensity, kinds)
+        base.update({"scenario": sc.name, "faults": [f.as_dict() for f in schedule.faults], "kinds": schedule.kinds()})
         res = simulate(sc, tracker, seed, perception=perception, faults=schedule)
     except Exception as exc:  # noqa: BLE001 - a crash inside a campaign is a record, never a lost run
         return {**base, "outcome": "error", "success": False, "error": error_text(exc), "safe_stop_tried": False,
@@ -76,6 +78,16 @@ def run_fault(args: tuple) -> dict:
     return {**base, **rec, "outcome": outcome_of(res), "safe_stop_tried": tried,
             "failure_reason": res.failure_reason, "failed_at_m": res.failed_at_m,
             "failed_at_s": None if res.success else end, "faults_at_failure": None if res.success else recent}
+
+
+def replay_command(scenario: str, tracker: str, seed: int, intensity: str, kinds: list[str] | None,
+                   perception: str) -> str:
+    """The command that runs this one fault run again, alone."""
+    args = ["hybridtrack", "faults", "--scenario", str(scenario), "--runs", "1", "--seed", str(seed), "--intensity",
+            intensity, "--tracker", tracker, *[a for k in kinds or [] for a in ("--kind", k)]]
+    if perception != "oracle":
+        args += ["--perception", perception]
+    return shlex.join(args)
 
 
 def _rates(recs: list[dict]) -> dict:
@@ -107,10 +119,7 @@ def summarize_faults(records: list[dict], trackers: list[str]) -> dict:
     bad.sort(key=lambda r: (order[r["outcome"]], r["tracker"], r["scenario"], r["seed"]))
     summary["worst"] = [{"scenario": r["scenario"], "tracker": r["tracker"], "seed": r["seed"],
                          "intensity": r["intensity"], "outcome": r["outcome"], "kinds": r["kinds"],
-                         "failure_reason": r.get("failure_reason"),
-                         "replay": f"hybridtrack faults --scenario {r['scenario']} --runs 1 --seed {r['seed']} "
-                                   f"--intensity {r['intensity']} --tracker {r['tracker']}"}
-                        for r in bad[:WORST]]
+                         "failure_reason": r.get("failure_reason"), "replay": r["replay"]} for r in bad[:WORST]]
     return summary
 
 
@@ -136,8 +145,9 @@ def run_faults(scenarios: list[str], trackers: list[str], runs: int = 100, seed:
     trackers = list(dict.fromkeys(trackers))
     for t in trackers:
         resolve(t)
-    for s in scenarios:
-        load_scenario(s)  # an unknown name or a broken file: a clear error before any run
+    for s in scenarios:  # an unknown name or a broken file: a clear error before any run
+        if drive_time(load_scenario(s)) <= FIRST_AT:
+            raise FaultCampaignError(f"{s}: the drive takes under {FIRST_AT:g} s, too short for a fault schedule")
     tasks = [(s, t, seed + k, i, list(kinds) if kinds else None, perception)
              for s in scenarios for i in intensities for k in range(runs) for t in trackers]
     out: dict[int, dict] = {}
@@ -148,7 +158,7 @@ def run_faults(scenarios: list[str], trackers: list[str], runs: int = 100, seed:
                 rec = {"scenario": Path(s).stem, "tracker": t, "seed": sd, "intensity": inten, "faults": [],
                        "kinds": [], "outcome": "error", "success": False, "safe_stop_tried": False,
                        "error": f"the worker process died: {error_text(rec)}", "failure_reason": None,
-                       "failed_at_m": None}
+                       "failed_at_m": None, "replay": replay_command(*tasks[i])}
             out[i] = rec
             if progress:
                 progress(n, len(tasks), f"{rec['scenario']} / {rec['tracker']} / seed {rec['seed']}")

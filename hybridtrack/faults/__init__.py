@@ -1,5 +1,5 @@
 """Faults: seeded, time-windowed fault events on every sensor and the steering (model.py), what
-they do to the measurements (inject.py), and fault campaigns (campaign.py). docs/faults.md."""
+they do to the measurements (inject.py). Fault campaigns: hybridtrack/campaign/faults.py. docs/faults.md."""
 
 from hybridtrack.faults.inject import FaultInjector, GnssTamper
 from hybridtrack.faults.model import (

@@ -141,16 +141,18 @@ class FaultInjector:
 
     # --- IMU, wheel speed, actuator -------------------------------------------------------------
     def imu(self, t: float, sample):
-        bias = 0.0
+        bias = rate = 0.0
         for e in self._active("imu_bias_step", t):
             bias += math.radians(e.fault.magnitude)
-        for e in self._by_kind.get("imu_drift", ()):  # the bias accrued stays: an integrated yaw does not drift back
+        for e in self._by_kind.get("imu_drift", ()):  # the bias built up stays: an integrated yaw does not drift back
             if t >= e.fault.start:
                 bias += math.radians(e.fault.magnitude) * (min(t, e.fault.end) - e.fault.start)
-        if bias == 0.0:
+                if t < e.fault.end:
+                    rate += math.radians(e.fault.magnitude)  # the gyro's bias shows in the yaw rate too
+        if bias == 0.0 and rate == 0.0:
             return sample
         yaw = math.atan2(math.sin(sample.yaw + bias), math.cos(sample.yaw + bias))
-        return replace(sample, yaw=yaw)
+        return replace(sample, yaw=yaw, yaw_rate=sample.yaw_rate + rate)
 
     def wheel(self, t: float, value: float) -> float:
         if self._active("wheel_dropout", t):

@@ -76,6 +76,7 @@ KINDS: dict[str, FaultKind] = {
                                "the steering rate limit falls to `magnitude` of its value"),
 }
 GROUPS = tuple(dict.fromkeys(k.group for k in KINDS.values()))
+SIGNED = ("imu_bias_step", "imu_drift")  # drawn with a random sign: the yaw goes off either way
 
 # low / mid / high: events per minute of driving, and the share of each range drawn from (from its low end)
 INTENSITIES: dict[str, tuple[float, float]] = {"low": (1.0, 1.0 / 3.0), "mid": (2.0, 2.0 / 3.0), "high": (4.0, 1.0)}
@@ -93,7 +94,7 @@ class Fault:
     magnitude: float = 0.0  # in KINDS[kind].unit
 
     def __post_init__(self):
-        if self.kind not in KINDS:
+        if not isinstance(self.kind, str) or self.kind not in KINDS:
             raise FaultError(f"unknown fault kind {self.kind!r}; valid kinds: {', '.join(KINDS)}")
         for name in ("start", "duration", "magnitude"):
             v = getattr(self, name)
@@ -130,7 +131,8 @@ def _allowed(kind: str) -> tuple[float, float]:
         return 0.0, 1.0
     if kind == "wrong_lane":
         return -2.0, 2.0
-    return 0.0, 5.0 * KINDS[kind].magnitude[1]
+    hi = 5.0 * KINDS[kind].magnitude[1]
+    return (-hi if kind in SIGNED else 0.0), hi
 
 
 @dataclass(frozen=True)
@@ -166,7 +168,9 @@ def draw_schedule(seed: int, scenario: str, drive_time: float, intensity: str = 
     """A random schedule for one run: Poisson many events (the intensity's rate per minute over
     ``drive_time`` seconds, at least one), each of a kind drawn uniformly from ``kinds`` (all by
     default), starting uniformly after FIRST_AT, with duration and magnitude uniform in the
-    intensity's share of the kind's ranges. Deterministic in (seed, scenario, intensity, kinds).
+    intensity's share of the kind's ranges. Deterministic in (seed, scenario, intensity, kinds);
+    the k-th event of a schedule is the same at every intensity but for its scaled duration and
+    magnitude (paired comparisons).
 
     >>> s = draw_schedule(3, "shuttle", 240.0, "mid")
     >>> s == draw_schedule(3, "shuttle", 240.0, "mid"), len(s) >= 1
@@ -183,8 +187,9 @@ def draw_schedule(seed: int, scenario: str, drive_time: float, intensity: str = 
         if k not in KINDS:
             raise FaultError(f"unknown fault kind {k!r}; valid kinds: {', '.join(KINDS)}")
     rate, share = INTENSITIES[intensity]
-    rng = np.random.default_rng(np.random.SeedSequence([seed, scene_key(scenario), 0x5CED]))
-    n = max(1, int(rng.poisson(rate * drive_time / 60.0)))
+    streams = np.random.SeedSequence([seed, scene_key(scenario), 0x5CED]).spawn(2)
+    count, rng = (np.random.default_rng(s) for s in streams)  # the count apart: the events pair across intensities
+    n = max(1, int(count.poisson(rate * drive_time / 60.0)))
     faults = []
     for _ in range(n):
         kind = pool[int(rng.integers(len(pool)))]
@@ -193,6 +198,8 @@ def draw_schedule(seed: int, scenario: str, drive_time: float, intensity: str = 
         m_lo, m_hi = k.magnitude
         duration = float(rng.uniform(d_lo, d_lo + share * (d_hi - d_lo)))
         magnitude = float(rng.uniform(m_lo, m_lo + share * (m_hi - m_lo)))
+        if kind in SIGNED:
+            magnitude = -magnitude if rng.random() < 0.5 else magnitude
         start = float(rng.uniform(FIRST_AT, drive_time))
         faults.append(Fault(kind, round(start, 2), round(duration, 2), round(magnitude, 3)))
     faults.sort(key=lambda f: (f.start, f.kind))
@@ -213,10 +220,12 @@ def parse_faults(items, fail) -> tuple[Fault, ...]:
             fail(key, f"must be a mapping, got {type(item).__name__}")
         unknown = set(item) - {"kind", "at", "for", "magnitude"}
         if unknown:
-            fail(f"{key}.{sorted(unknown)[0]}", "unknown key (valid keys: at, for, kind, magnitude)")
+            fail(f"{key}.{sorted(unknown, key=str)[0]}", "unknown key (valid keys: at, for, kind, magnitude)")
         for name in ("kind", "at", "for"):
             if name not in item:
                 fail(f"{key}.{name}", "missing required key")
+        if not isinstance(item["kind"], str):
+            fail(f"{key}.kind", f"must be a fault kind (a string), got {item['kind']!r}")
         try:
             out.append(Fault(item["kind"], item["at"], item["for"], item.get("magnitude", _default(item["kind"]))))
         except FaultError as exc:

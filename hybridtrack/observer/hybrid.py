@@ -33,7 +33,7 @@ from hybridtrack.maps.hdmap import HDMap
 from hybridtrack.observer.preview import TRACKERS, PreviewParams, cached_preview
 from hybridtrack.observer.reliability import gps_reliable, lane_reliable
 from hybridtrack.trackers.base import Observation, SteeringCommand, require_map
-from hybridtrack.trackers.localization import DeadReckoning, gnss_pose
+from hybridtrack.trackers.localization import DeadReckoning, DeadReckoningParams, gnss_pose
 from hybridtrack.trackers.pure_pursuit import PP_VISION, PurePursuitGps, PurePursuitVision
 from hybridtrack.trackers.stanley import StanleyGps
 from hybridtrack.trackers.stanley_plus import StanleyPlusGps
@@ -57,12 +57,13 @@ class HybridParams:
     stanley: str = "stanley-gps"  # the tracker in Table 3's Stanley row: stanley-gps (the paper's) or stanley-plus
     fix_check: bool = False  # with dead reckoning: a fix far from the pose it expects is not reliable (faults)
     minimal_risk_stop: bool = False  # with nothing to trust: stop steering on the dead-reckoned pose (faults)
+    course_aiding: bool = False  # with dead reckoning: learn the IMU's yaw bias from the RTK track (faults)
 
 
 PAPER = HybridParams()
 IMPROVED = HybridParams(dwell=0.3, blend_time=0.1, bumpless=True, lane_debounce=0.1, anticipate=0.5, vision_gate=True,
                         map_agreement=0.5, dead_reckoning=True, foresee=True, room_min=0.1, stanley="stanley-plus",
-                        fix_check=True, minimal_risk_stop=True)
+                        fix_check=True, minimal_risk_stop=True, course_aiding=True)
 AGREEMENT_AT = 10.0  # [m] ahead of the rear axle, where the vision path and the map path are compared
 
 
@@ -202,7 +203,8 @@ class Hybrid:
         }
         self.dr = None
         if params.dead_reckoning:
-            self.dr = DeadReckoning(hdmap, vehicle.gnss_x, hdmap.utm_zone, vehicle.rear_slip_gain)
+            self.dr = DeadReckoning(hdmap, vehicle.gnss_x, hdmap.utm_zone, vehicle.rear_slip_gain,
+                                    params=DeadReckoningParams(course_aiding=params.course_aiding))
             for name in ("pp-gps", "stanley-gps"):
                 self.trackers[name].client.pose_source = self.dr.pose
         self.preview = cached_preview(hdmap, vehicle, PreviewParams(stanley=params.stanley)) if params.foresee else None
@@ -260,11 +262,10 @@ class Hybrid:
         if gps_ok and (self.dr is not None or self.p.map_agreement > 0.0):
             client = self.trackers["pp-gps"].client
             try:
-                fix = gnss_pose(obs, client.lever_x, client.utm_zone, client.params)
+                fix = gnss_pose(obs, client.lever_x, client.utm_zone, client.params,
+                                self.dr.yaw_correction if self.dr is not None else 0.0)
             except HybridtrackError:
                 fix = None
-        if fix is not None and self.dr is not None and self.dr.yaw_correction:
-            fix = fix._replace(yaw=fix.yaw - self.dr.yaw_correction)  # the IMU's bias the RTK track shows
         if fix is not None and self.p.fix_check and self.dr is not None and not self.dr.plausible(obs, fix):
             gps_ok, fix = False, None  # RTK fixed, but not where the car can be: a multipath jump, a frozen output
         if eq7 and fix is not None and self.p.map_agreement > 0.0:

@@ -12,6 +12,7 @@ import os
 import traceback
 from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
 from hybridtrack.errors import HybridtrackError, check_count
@@ -74,7 +75,7 @@ class LocalExecutor:
                         i = pending.pop(fut)
                         try:
                             out = fut.result()
-                        except Exception as exc:  # noqa: BLE001 - the pool broke
+                        except BrokenProcessPool as exc:  # a worker died: every task still in the pool fails
                             if not alone:
                                 failed.append(i)
                                 continue
@@ -145,11 +146,14 @@ class RayExecutor:
 
 
 def ordered(executor, fn: Callable, tasks: list[tuple], done: Callable[[int, object], None] | None = None) -> list:
-    """The results in the order of ``tasks`` (``done(i, result)`` as each finishes); a task that
-    could not run raises."""
+    """The results in the order of ``tasks`` (``done(i, result)`` as each finishes); a task's own
+    typed error is raised as it is, one that could not run (its worker died) as an ExecutorError."""
     out: dict[int, object] = {}
     for i, ok, res in executor.unordered(fn, tasks):
         if not ok:
+            cause = getattr(res, "cause", None)  # a Ray task error wraps the task's own exception
+            if isinstance(cause, HybridtrackError):
+                raise cause
             raise ExecutorError(f"task {i} could not run: {error_text(res)}") from res
         out[i] = res
         if done is not None:

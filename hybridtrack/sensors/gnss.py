@@ -114,8 +114,7 @@ class SimulatedGnss:
                 self._frozen = (x + err[0], y + err[1])
             mx, my = self._frozen
         else:
-            if zone is None:
-                self._frozen = None  # a frozen_fix fault over
+            self._frozen = None  # nothing freezes the output now: the next freeze starts afresh
             mx, my = x + err[0], y + err[1]
         when = SIM_EPOCH + dt.timedelta(seconds=t)
         tod = when.hour * 3600 + when.minute * 60 + when.second + when.microsecond * 1e-6

@@ -188,6 +188,7 @@ class Simulator:
         self.lane_results, self.lane_arrivals, self.dropped_frames = [], [], 0
         self.perception_ms: list[float] = []  # wall time of each frame's lane measurement (inference + lane step)
         self.queue: list = []  # (arrival time, seq, kind, payload)
+        self._gnss_arrival = self._camera_arrival = -1.0  # the last arrivals (a fault's delay keeps them in order)
         self.seq = 0
         self.latest_fix = self.latest_imu = self.latest_lanes = None
         self.steer_cmd = 0.0
@@ -285,7 +286,10 @@ class Simulator:
             else:
                 zone = OUTAGE if inj.gnss_outage(t) else zone
                 lines, late = inj.nmea(t, self.gnss.measure(t, ax, ay, state.v, state.yaw, zone, inj.gnss(t)))
-            heapq.heappush(queue, (t + cfg.gnss.latency + late, self.seq, "gnss", lines))
+            arrival = t + cfg.gnss.latency + late
+            if inj is not None:  # a delay does not reorder the sentences: they arrive in order
+                arrival = self._gnss_arrival = max(arrival, self._gnss_arrival)
+            heapq.heappush(queue, (arrival, self.seq, "gnss", lines))
             self.seq += 1
         if self.use_camera and tick % cfg.camera_every == 0:
             # the frame is processed now, while its image is hot in the cache, and its result delivered
@@ -295,16 +299,19 @@ class Simulator:
             if inj is not None:
                 frame = replace(frame, labels=None, image=None) if inj.camera_dropped(t) else inj.frame(t, frame)
                 late = inj.camera_delay(t)
+            arrival = t + cfg.camera_latency + late
+            if inj is not None:  # nor does it reorder the frames
+                arrival = self._camera_arrival = max(arrival, self._camera_arrival)
             if self.taps and not frame.dropped:
                 for tap in self.taps:
-                    tap.frame(t + cfg.camera_latency, frame)
+                    tap.frame(arrival, frame)
             if frame.dropped:
                 measured = None
             else:
                 t_lanes = time.perf_counter()
                 lanes = self.lane_pipeline(frame)
                 measured = (lanes if inj is None else inj.lanes(t, lanes), (time.perf_counter() - t_lanes) * 1e3)
-            heapq.heappush(queue, (t + cfg.camera_latency + late, self.seq, "camera", measured))
+            heapq.heappush(queue, (arrival, self.seq, "camera", measured))
             self.seq += 1
         reader = self.reader
         while queue and queue[0][0] <= t + 1e-9:

@@ -40,16 +40,18 @@ def check_motion(obs: Observation) -> None:
         raise ObservationError(f"IMU yaw is not finite: {obs.imu.yaw}")
 
 
-def gnss_pose(obs: Observation, lever_x: float, utm_zone: int, params: LocalizationParams) -> Pose:
-    """The rear-axle pose now from the latest fix and IMU sample. It runs every cycle of both GPS
-    trackers, so ``check_motion``, ``fix_to_utm``'s shortcut and ``antenna_to_rear_axle`` are
-    written out here (their calls cost 1-2 us inside the loop, where the budget is 30 us)."""
+def gnss_pose(obs: Observation, lever_x: float, utm_zone: int, params: LocalizationParams,
+              yaw_offset: float = 0.0) -> Pose:
+    """The rear-axle pose now from the latest fix and IMU sample (``yaw_offset`` [rad]: a known bias
+    taken off the IMU yaw first). It runs every cycle of both GPS trackers, so ``check_motion``,
+    ``fix_to_utm``'s shortcut and ``antenna_to_rear_axle`` are written out here (their calls cost
+    1-2 us inside the loop, where the budget is 30 us)."""
     v, fix, imu = obs.speed, obs.gnss, obs.imu
     if not math.isfinite(v):
         raise ObservationError(f"speed is not finite: {v}")
     if imu is None:
         raise ObservationError("no IMU sample yet")
-    yaw = imu.yaw
+    yaw = imu.yaw - yaw_offset if yaw_offset else imu.yaw
     if not math.isfinite(yaw):
         raise ObservationError(f"IMU yaw is not finite: {yaw}")
     if obs.t - imu.stamp > params.max_imu_age:
@@ -134,8 +136,9 @@ class DeadReckoningParams:
     ahead_min: float = 20.0  # [m]
     # faults (docs/faults.md): a fix is checked against the pose the filter expects, and the IMU's
     # yaw against the course of the RTK track
-    fix_gate: float = 0.5  # [m] a fix further than this plus 4 sigma from the expected pose is not believed
-    course_aiding: bool = True  # learn the IMU yaw bias from the course of the last second of RTK fixes
+    fix_gate: float = 0.5  # [m] a fix further than this plus 4 sigma from the expected pose is not believed ...
+    reanchor_after: float = 5.0  # [s] ... unless the refused fixes keep moving as the odometry says this long
+    course_aiding: bool = False  # learn the IMU yaw bias from the course of the last second of RTK fixes
     course_window: float = 1.0  # [s] the chord of the RTK track whose direction is compared with the IMU yaw
     course_min_distance: float = 3.0  # [m] a shorter chord (slow driving) is not used
     course_walk: float = math.radians(0.3)  # [rad / sqrt(s)] how fast a faulty IMU's bias may move (drift)
@@ -182,6 +185,7 @@ class DeadReckoning:
         self._bias_outliers = 0
         self.heading_bias, self.bias_var, self._bias_t = 0.0, self.p.heading_sigma**2, 0.0  # from the track
         self.rejected_fixes = 0  # fixes that failed the plausibility check
+        self._refused = None  # (t, x, y, since when) of the last refused fix
 
     @property
     def sigma(self) -> float:
@@ -207,8 +211,8 @@ class DeadReckoning:
 
     def update(self, obs: Observation, gps_ok: bool, lanes_ok: bool, fix: Pose | None = None) -> None:
         """Once a cycle: predict with the odometry and IMU, then correct with a reliable fix (``fix``:
-        the GNSS pose of ``obs`` if already computed), or without one with the lateral offset of a
-        reliable vision path."""
+        the GNSS pose of ``obs`` if already computed, with ``yaw_correction`` taken off its yaw), or
+        without one with the lateral offset of a reliable vision path."""
         self._fix = None
         imu = obs.imu
         if not self._imu_fresh(obs) or not math.isfinite(obs.speed):
@@ -217,7 +221,7 @@ class DeadReckoning:
             return
         if gps_ok and fix is None:
             try:
-                fix = gnss_pose(obs, self.lever_x, self.utm_zone, self.gnss)
+                fix = gnss_pose(obs, self.lever_x, self.utm_zone, self.gnss, self.yaw_correction)
             except ObservationError:
                 fix = None
         if not gps_ok:
@@ -274,10 +278,23 @@ class DeadReckoning:
         x = self.z[0] + obs.speed * dt * math.cos(course)
         y = self.z[1] + obs.speed * dt * math.sin(course)
         sigma = math.sqrt(max(self.P[0][0] + self.P[1][1], 0.0))
-        ok = math.hypot(fix.x - x, fix.y - y) <= self.p.fix_gate + 4.0 * sigma
-        if not ok:
-            self.rejected_fixes += 1
-        return ok
+        if math.hypot(fix.x - x, fix.y - y) <= self.p.fix_gate + 4.0 * sigma:
+            self._refused = None
+            return True
+        # refused; but fixes that keep moving as the odometry says for ``reanchor_after`` seconds are
+        # believed (then dead reckoning is what went wrong): a frozen output never does, a jump ends first
+        last = self._refused
+        self._refused = (obs.t, fix.x, fix.y, obs.t)
+        if last is not None:
+            t0, x0, y0, since = last
+            step = obs.speed * (obs.t - t0)  # at a crawl a frozen output would look as if it moved right
+            if obs.speed > 2.0 and abs(math.hypot(fix.x - x0, fix.y - y0) - step) <= 0.1 + 0.05 * step:
+                self._refused = (obs.t, fix.x, fix.y, since)
+                if obs.t - since >= self.p.reanchor_after:
+                    self._refused = None
+                    return True
+        self.rejected_fixes += 1
+        return False
 
     def _aid_course(self, t: float, fix: Pose, course: float, slip: float) -> None:
         """The IMU yaw bias from the RTK track: the chord of the last ``course_window`` seconds of
@@ -312,6 +329,9 @@ class DeadReckoning:
         k = var / (var + r)
         self.heading_bias += k * innovation
         self.bias_var = (1.0 - k) * var
+        if abs(self.heading_bias) > p.bias_min:  # a fault's bias: the filter predicts with it too
+            self.z[2] = self.heading_bias
+            self.P[2][2] = max(self.P[2][2], self.bias_var)
 
     @property
     def yaw_correction(self) -> float:
@@ -367,12 +387,8 @@ class DeadReckoning:
         """The pose now, for the GPS trackers; ObservationError when it is not trusted."""
         if self.source == "gnss":
             if self._fix is not None and self._fix[0] == obs.t:
-                pose = self._fix[1]
-            else:
-                pose = gnss_pose(obs, self.lever_x, self.utm_zone, self.gnss)
-            if self.yaw_correction:  # the IMU yaw less the bias the RTK track shows
-                pose = pose._replace(yaw=pose.yaw - self.yaw_correction)
-            return pose
+                return self._fix[1]  # (the fix update took, with the same yaw correction)
+            return gnss_pose(obs, self.lever_x, self.utm_zone, self.gnss, self.yaw_correction)
         if not self.trusted:
             if self.source == "none":
                 raise ObservationError("no pose: no reliable GNSS fix yet")

@@ -119,3 +119,33 @@ def test_a_multipath_jump_believed_takes_pp_gps_out_of_its_lane_and_faults_from_
     res = simulate("straight", "pp-gps", 0, faults=[Fault("multipath", 4.0, 3.0, 10.0)])
     assert outcome_of(res) == "left_lane"
     assert outcome_of(simulate("straight", "pp-gps", 0)) == "in_lane"
+
+
+def _drive(scene, tracker, faults, until=None):
+    from hybridtrack.sim.simulator import Simulator
+
+    sim = Simulator(scene, tracker, 0, faults=faults)
+    while sim.step() and (until is None or sim.tick * sim.cfg.dt < until):
+        pass
+    return sim
+
+
+def test_hybrid_does_not_believe_a_multipath_jump_that_keeps_rtk_fixed():
+    sim = _drive("straight", "hybrid", [Fault("multipath", 4.0, 3.0, 10.0)])
+    assert sim.success and sim.driver.dr.rejected_fixes >= 25  # the 30 fixes of the jump, less its first and last
+
+
+def test_hybrid_learns_an_imu_bias_step_from_the_rtk_track():
+    sim = _drive("straight", "hybrid", [Fault("imu_bias_step", 3.0, 20.0, -3.0)], until=12.0)
+    assert sim.driver.dr.yaw_correction == pytest.approx(math.radians(-3.0), abs=math.radians(0.5))
+    clean = _drive("straight", "hybrid", [], until=12.0)
+    assert clean.driver.dr.yaw_correction == 0.0  # within the IMU's own accuracy: left alone
+
+
+def test_hybrid_brakes_steering_on_its_best_pose_when_nothing_is_trusted_and_drives_on_when_it_can():
+    faults = [Fault("gnss_outage", 4.0, 60.0), Fault("camera_dropout", 4.5, 3.0)]
+    sim = _drive("intersection", "hybrid", faults)
+    states = sim.recorder.arrays()["safe"]
+    assert sim.success and SafeState.MINIMAL_RISK_STOP in set(states.tolist())
+    steer = sim.recorder.arrays()["steer_cmd"][states == SafeState.MINIMAL_RISK_STOP]
+    assert np.ptp(steer) > 0.0  # it steers through the stop, it does not hold the last command

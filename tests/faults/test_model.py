@@ -1,6 +1,7 @@
 """The fault model: schedules drawn deterministically within their ranges, events checked, the
 ``faults:`` key of a scenario file, and the per-scene random streams."""
 
+import math
 import re
 from importlib import resources
 
@@ -10,6 +11,7 @@ import yaml
 
 from hybridtrack.errors import ScenarioError
 from hybridtrack.faults import INTENSITIES, KINDS, Fault, FaultError, draw_schedule, fault_rng
+from hybridtrack.faults.model import SIGNED
 from hybridtrack.maps import load_scenario
 from hybridtrack.sim.simulator import _seeded
 
@@ -33,9 +35,20 @@ def test_drawn_events_lie_in_the_intensitys_share_of_each_range(intensity):
             assert 5.0 <= f.start <= 120.0
             (d0, d1), (m0, m1) = k.duration, k.magnitude
             assert d0 - 0.01 <= f.duration <= d0 + share * (d1 - d0) + 0.01
-            assert m0 - 1e-3 <= f.magnitude <= m0 + share * (m1 - m0) + 1e-3
+            assert m0 - 1e-3 <= abs(f.magnitude) <= m0 + share * (m1 - m0) + 1e-3  # IMU faults go either way
     assert min(counts) >= 1
     assert abs(np.mean(counts) - rate * 2.0) < 0.5 * rate + 0.5  # Poisson with the rate per minute over 2 min
+
+
+def test_imu_faults_are_drawn_either_way_and_the_intensities_pair_their_events():
+    signs = {math.copysign(1.0, f.magnitude) for seed in range(40)
+             for f in draw_schedule(seed, "x", 300.0, "mid", list(SIGNED)).faults}
+    assert signs == {-1.0, 1.0}
+    for seed in range(10):  # the first events drawn are the same kinds at the same times, larger at high
+        mid, high = ({(f.kind, f.start): f for f in draw_schedule(seed, "shuttle", 240.0, i).faults}
+                     for i in ("mid", "high"))
+        assert len(mid.keys() & high.keys()) == min(len(mid), len(high))
+        assert all(abs(high[k].magnitude) >= abs(mid[k].magnitude) for k in mid.keys() & high.keys())
 
 
 def test_a_kind_filter_draws_only_those_kinds():
