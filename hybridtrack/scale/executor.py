@@ -133,13 +133,17 @@ class RayExecutor:
         remote = ray.remote(num_cpus=1, max_retries=1)(fn)
         refs = {remote.remote(task): i for i, task in enumerate(tasks)}
         pending = list(refs)
-        while pending:
-            ready, pending = ray.wait(pending, num_returns=1)
-            for ref in ready:
-                try:
-                    yield refs[ref], True, ray.get(ref)
-                except Exception as exc:  # noqa: BLE001 - a task Ray could not run
-                    yield refs[ref], False, exc
+        try:
+            while pending:
+                ready, pending = ray.wait(pending, num_returns=1)
+                for ref in ready:
+                    try:
+                        yield refs[ref], True, ray.get(ref)
+                    except Exception as exc:  # noqa: BLE001 - a task Ray could not run
+                        yield refs[ref], False, exc
+        finally:  # given up early (a task's error raised): the rest must not go on running on the cluster
+            for ref in pending:
+                ray.cancel(ref, force=True)
 
     def map(self, fn: Callable, tasks: list[tuple], done: Callable[[int, object], None] | None = None) -> list:
         return ordered(self, fn, tasks, done)
