@@ -281,27 +281,22 @@ class Simulator:
             ax, ay = rear_axle_to_antenna(state.x, state.y, state.yaw, self.vehicle.gnss_x)
             zone = self.scenario.gnss_zone_at(proj.s)
             if inj is None:
-                lines = self.gnss.measure(t, ax, ay, state.v, state.yaw, zone)
-                late = 0.0
+                lines, arrival = self.gnss.measure(t, ax, ay, state.v, state.yaw, zone), t + cfg.gnss.latency
             else:
                 zone = OUTAGE if inj.gnss_outage(t) else zone
                 lines, late = inj.nmea(t, self.gnss.measure(t, ax, ay, state.v, state.yaw, zone, inj.gnss(t)))
-            arrival = t + cfg.gnss.latency + late
-            if inj is not None:  # a delay does not reorder the sentences: they arrive in order
-                arrival = self._gnss_arrival = max(arrival, self._gnss_arrival)
+                # a delay does not reorder the sentences: they arrive in order
+                arrival = self._gnss_arrival = max(t + cfg.gnss.latency + late, self._gnss_arrival)
             heapq.heappush(queue, (arrival, self.seq, "gnss", lines))
             self.seq += 1
         if self.use_camera and tick % cfg.camera_every == 0:
             # the frame is processed now, while its image is hot in the cache, and its result delivered
             # after the latency: the same results in the same order as processing it on arrival
             frame = self.oracle.render(t, state.x, state.y, state.yaw, proj.s, proj.lateral)
-            late = 0.0
+            arrival = t + cfg.camera_latency
             if inj is not None:
                 frame = replace(frame, labels=None, image=None) if inj.camera_dropped(t) else inj.frame(t, frame)
-                late = inj.camera_delay(t)
-            arrival = t + cfg.camera_latency + late
-            if inj is not None:  # nor does it reorder the frames
-                arrival = self._camera_arrival = max(arrival, self._camera_arrival)
+                arrival = self._camera_arrival = max(arrival + inj.camera_delay(t), self._camera_arrival)  # in order
             if self.taps and not frame.dropped:
                 for tap in self.taps:
                     tap.frame(arrival, frame)
