@@ -59,16 +59,14 @@ def outcome_of(res: SimResult) -> str:
 def run_fault(args: tuple) -> dict:
     """One fault run: (scenario, tracker, seed, intensity, kinds, perception) -> its record."""
     scenario, tracker, seed, intensity, kinds, perception = args
-    base = {"scenario": Path(scenario).stem, "tracker": tracker, "seed": seed, "intensity": intensity, "faults": [],
-            "kinds": [], "replay": replay_command(scenario, tracker, seed, intensity, kinds, perception)}
+    base = _base(args)
     try:
         sc = load_scenario(scenario)
         schedule = draw_schedule(seed, sc.name, drive_time(sc), intensity, kinds)
         base.update({"scenario": sc.name, "faults": [f.as_dict() for f in schedule.faults], "kinds": schedule.kinds()})
         res = simulate(sc, tracker, seed, perception=perception, faults=schedule)
     except Exception as exc:  # noqa: BLE001 - a crash inside a campaign is a record, never a lost run
-        return {**base, "outcome": "error", "success": False, "error": error_text(exc), "safe_stop_tried": False,
-                "failure_reason": f"error: {error_text(exc)}", "failed_at_m": None}
+        return _error(base, error_text(exc))
     rec = summarize(res)
     rec.pop("rmse_steer_deg", None)  # no reference drove: RMSE(steer) does not apply
     rec.pop("rmse_steer_shadow_deg", None)
@@ -78,6 +76,18 @@ def run_fault(args: tuple) -> dict:
     return {**base, **rec, "outcome": outcome_of(res), "safe_stop_tried": tried,
             "failure_reason": res.failure_reason, "failed_at_m": res.failed_at_m,
             "failed_at_s": None if res.success else end, "faults_at_failure": None if res.success else recent}
+
+
+def _base(args: tuple) -> dict:
+    """What a run's record says before it runs: the task's names and seed, and how to replay it."""
+    scenario, tracker, seed, intensity, kinds, perception = args
+    return {"scenario": Path(scenario).stem, "tracker": tracker, "seed": seed, "intensity": intensity, "faults": [],
+            "kinds": [], "replay": replay_command(scenario, tracker, seed, intensity, kinds, perception)}
+
+
+def _error(base: dict, error: str) -> dict:
+    return {**base, "outcome": "error", "success": False, "error": error, "safe_stop_tried": False,
+            "failure_reason": f"error: {error}", "failed_at_m": None}
 
 
 def replay_command(scenario: str, tracker: str, seed: int, intensity: str, kinds: list[str] | None,
@@ -154,11 +164,7 @@ def run_faults(scenarios: list[str], trackers: list[str], runs: int = 100, seed:
     with make_executor(executor, workers, address) as ex:
         for n, (i, ok, rec) in enumerate(ex.unordered(run_fault, tasks), start=1):
             if not ok:  # its worker died under it
-                s, t, sd, inten = tasks[i][:4]
-                rec = {"scenario": Path(s).stem, "tracker": t, "seed": sd, "intensity": inten, "faults": [],
-                       "kinds": [], "outcome": "error", "success": False, "safe_stop_tried": False,
-                       "error": f"the worker process died: {error_text(rec)}", "failure_reason": None,
-                       "failed_at_m": None, "replay": replay_command(*tasks[i])}
+                rec = _error(_base(tasks[i]), f"the worker process died: {error_text(rec)}")
             out[i] = rec
             if progress:
                 progress(n, len(tasks), f"{rec['scenario']} / {rec['tracker']} / seed {rec['seed']}")

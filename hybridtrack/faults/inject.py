@@ -29,17 +29,15 @@ class _Event:
 
     def __init__(self, fault: Fault, rng: np.random.Generator):
         self.fault, self.rng = fault, rng
-        f = fault
         self.direction = float(rng.uniform(-math.pi, math.pi))  # multipath
         self.side = 1.0 if rng.random() < 0.5 else -1.0  # wrong lane
         self.centre = (float(rng.uniform(0.15, 0.85)), float(rng.uniform(0.35, 0.9)))  # glare (u, v share)
-        toggles, t = [], f.start
-        if f.kind == "rtk_flap":  # fixed -> float -> fixed ... each state about `magnitude` seconds
-            while t < f.end:
-                t += float(rng.exponential(max(f.magnitude, 0.05)))
+        toggles, t = [], fault.start
+        if fault.kind == "rtk_flap":  # fixed -> float -> fixed ... each state about `magnitude` seconds
+            while t < fault.end:
+                t += float(rng.exponential(max(fault.magnitude, 0.05)))
                 toggles.append(t)
         self.toggles = toggles
-        self.held: float | None = None  # wheel dropout: the value held
 
 
 class FaultInjector:

@@ -40,19 +40,28 @@ def check_executor(name: str, address: str | None = None) -> None:
         raise ExecutorError(f"--address must be a Ray cluster's address (host:port, or 'auto'), got {address!r}")
 
 
-class LocalExecutor:
-    """A process pool of ``workers`` processes (1: in this process)."""
+class _Executor:
+    """What every executor shares: ``workers`` checked, ``map`` in task order over ``unordered``."""
 
     def __init__(self, workers: int | None = None):
-        workers = workers if workers is not None else min(2, os.cpu_count() or 1)
-        check_count("--workers", workers, 1, ExecutorError)
-        self.workers = workers
+        self.workers = workers if workers is not None else min(2, os.cpu_count() or 1)
+        check_count("--workers", self.workers, 1, ExecutorError)
 
     def __enter__(self):
         return self
 
     def __exit__(self, *exc) -> None:
         pass
+
+    def unordered(self, fn: Callable, tasks: list[tuple]) -> Iterator[tuple[int, bool, object]]:
+        raise NotImplementedError
+
+    def map(self, fn: Callable, tasks: list[tuple], done: Callable[[int, object], None] | None = None) -> list:
+        return ordered(self, fn, tasks, done)
+
+
+class LocalExecutor(_Executor):
+    """A process pool of ``workers`` processes (1: in this process)."""
 
     def unordered(self, fn: Callable, tasks: list[tuple]) -> Iterator[tuple[int, bool, object]]:
         """(index, True, result) for each task as it finishes; (index, False, exception) for a task
@@ -86,11 +95,8 @@ class LocalExecutor:
             todo = sorted(failed) + todo[len(batch):]
             alone = not alone and not progressed
 
-    def map(self, fn: Callable, tasks: list[tuple], done: Callable[[int, object], None] | None = None) -> list:
-        return ordered(self, fn, tasks, done)
 
-
-class RayExecutor:
+class RayExecutor(_Executor):
     """Tasks as Ray remote functions (one CPU each). Without ``address`` a local Ray instance of
     ``workers`` CPUs is started on 127.0.0.1 and shut down at the end; with one (``host:port`` of a
     head node, or ``auto``) the existing cluster is joined and left running."""
@@ -101,9 +107,8 @@ class RayExecutor:
             import ray
         except ImportError as exc:
             raise ExecutorError("--executor ray needs Ray: pip install 'hybridtrack[ray]'") from exc
+        super().__init__(workers)
         self.ray, self.address = ray, address
-        self.workers = workers if workers is not None else min(2, os.cpu_count() or 1)
-        check_count("--workers", self.workers, 1, ExecutorError)
         self._started = False
 
     def __enter__(self):
@@ -144,9 +149,6 @@ class RayExecutor:
         finally:  # given up early (a task's error raised): the rest must not go on running on the cluster
             for ref in pending:
                 ray.cancel(ref, force=True)
-
-    def map(self, fn: Callable, tasks: list[tuple], done: Callable[[int, object], None] | None = None) -> list:
-        return ordered(self, fn, tasks, done)
 
 
 def ordered(executor, fn: Callable, tasks: list[tuple], done: Callable[[int, object], None] | None = None) -> list:

@@ -180,8 +180,7 @@ class DeadReckoning:
         self.last_fix_t = -math.inf
         self.source = "none"  # "gnss", "dead reckoning" or "none"
         self._lane_stamp = None
-        self._track: deque = deque()  # (t, x, y) of the rear axle at the fixes taken, for the course
-        self._courses: deque = deque()  # the IMU yaw at each of them
+        self._track: deque = deque()  # (t, x, y, slip, IMU course) at the fixes taken, for the course aiding
         self._bias_outliers = 0
         self.heading_bias, self.bias_var, self._bias_t = 0.0, self.p.heading_sigma**2, 0.0  # from the track
         self.rejected_fixes = 0  # fixes that failed the plausibility check
@@ -269,16 +268,12 @@ class DeadReckoning:
         """Whether a fix agrees with the pose the filter expects now (within ``fix_gate`` plus 4 sigma
         of the filter's position): a multipath jump that keeps RTK fixed, or a frozen receiver
         output, does not. With nothing to compare (no estimate yet, or one not trusted) a fix is
-        believed. A rejected fix is counted in ``rejected_fixes``."""
+        believed. Each refusal (a cycle's; a fix lasts two 20 Hz cycles) is counted in ``rejected_fixes``."""
         if self.z is None or not self.trusted or not self._imu_fresh(obs) or not math.isfinite(obs.speed):
             return True
-        dt = max(obs.t - self.t, 0.0)
-        imu = obs.imu
-        course = imu.yaw - self.z[2] - self.rear_slip_gain * obs.speed * imu.yaw_rate
-        x = self.z[0] + obs.speed * dt * math.cos(course)
-        y = self.z[1] + obs.speed * dt * math.sin(course)
+        expected = self._reckoned(obs)
         sigma = math.sqrt(max(self.P[0][0] + self.P[1][1], 0.0))
-        if math.hypot(fix.x - x, fix.y - y) <= self.p.fix_gate + 4.0 * sigma:
+        if math.hypot(fix.x - expected.x, fix.y - expected.y) <= self.p.fix_gate + 4.0 * sigma:
             self._refused = None
             return True
         # refused; but fixes that keep moving as the odometry says for ``reanchor_after`` seconds are
@@ -302,19 +297,20 @@ class DeadReckoning:
         ``slip``; for a constant turn rate the two agree), filtered with the bias's random walk; a
         chord counts less the more slip it has (the slip model's error, ``slip_error`` of it). A
         run of chords far from the estimate is a bias step: it is then learned afresh. Kept apart
-        from the filter's own bias state, which also absorbs what the position fixes show."""
-        track, courses, p = self._track, self._courses, self.p
-        track.append((t, fix.x, fix.y, slip))
-        courses.append(course)
+        from the filter's own bias state (which also absorbs the slip model's error) until it is
+        beyond the IMU's accuracy (``bias_min``): then the filter takes it over."""
+        track, p = self._track, self.p
+        track.append((t, fix.x, fix.y, slip, course))
         while track and track[0][0] < t - p.course_window - 1e-6:
             track.popleft()
-            courses.popleft()
-        t0, x0, y0, _ = track[0]
+        t0, x0, y0 = track[0][:3]
         if math.hypot(fix.x - x0, fix.y - y0) < p.course_min_distance or t - t0 < 0.9 * p.course_window:
             return
         chord = math.atan2(fix.y - y0, fix.x - x0)
         worst_slip = max(abs(e[3]) for e in track)
-        measured = wrap_angle(math.atan2(sum(map(math.sin, courses)), sum(map(math.cos, courses))) - chord)
+        sin_sum = sum(math.sin(e[4]) for e in track)
+        cos_sum = sum(math.cos(e[4]) for e in track)
+        measured = wrap_angle(math.atan2(sin_sum, cos_sum) - chord)
         var = self.bias_var + p.course_walk**2 * max(t - self._bias_t, 0.0)
         self._bias_t = t
         innovation = wrap_angle(measured - self.heading_bias)

@@ -49,7 +49,7 @@ class SteeringActuator:
 
     def rate(self, delta: float) -> float:
         p = self.params
-        target = self._queue[-(self._delay + 1 + self.extra)]
+        target = self.delayed_command
         r = (target - delta) / p.steer_lag if p.steer_lag > 0 else (target - delta) / self.dt
         limit = p.max_steer_rate * self.rate_factor
         return min(max(r, -limit), limit)
