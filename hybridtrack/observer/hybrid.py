@@ -58,12 +58,16 @@ class HybridParams:
     fix_check: bool = False  # with dead reckoning: a fix far from the pose it expects is not reliable (faults)
     minimal_risk_stop: bool = False  # with nothing to trust: stop steering on the dead-reckoned pose (faults)
     course_aiding: bool = False  # with dead reckoning: learn the IMU's yaw bias from the RTK track (faults)
+    dr_agreement: bool = False  # without a fix: the map agreement and the vision gate use the dead-reckoned pose
+    yaw_check: bool = False  # with dead reckoning: a jump of the IMU yaw its rate did not see is a bias step (faults)
+    drift_aiding: bool = False  # with dead reckoning: follow a drifting gyro on the lane and with weak fixes (faults)
 
 
 PAPER = HybridParams()
 IMPROVED = HybridParams(dwell=0.3, blend_time=0.1, bumpless=True, lane_debounce=0.1, anticipate=0.5, vision_gate=True,
                         map_agreement=0.5, dead_reckoning=True, foresee=True, room_min=0.1, stanley="stanley-plus",
-                        fix_check=True, minimal_risk_stop=True, course_aiding=True)
+                        fix_check=True, minimal_risk_stop=True, course_aiding=True, yaw_check=True,
+                        drift_aiding=True, dr_agreement=True)
 AGREEMENT_AT = 10.0  # [m] ahead of the rear axle, where the vision path and the map path are compared
 
 
@@ -203,8 +207,10 @@ class Hybrid:
         }
         self.dr = None
         if params.dead_reckoning:
-            self.dr = DeadReckoning(hdmap, vehicle.gnss_x, hdmap.utm_zone, vehicle.rear_slip_gain,
-                                    params=DeadReckoningParams(course_aiding=params.course_aiding))
+            drift = params.drift_aiding
+            dr_params = DeadReckoningParams(course_aiding=params.course_aiding, yaw_check=params.yaw_check,
+                                            slip_noise=drift, vision_walk=drift, weak_fixes=drift)
+            self.dr = DeadReckoning(hdmap, vehicle.gnss_x, hdmap.utm_zone, vehicle.rear_slip_gain, params=dr_params)
             for name in ("pp-gps", "stanley-gps"):
                 self.trackers[name].client.pose_source = self.dr.pose
         self.preview = cached_preview(hdmap, vehicle, PreviewParams(stanley=params.stanley)) if params.foresee else None
@@ -229,8 +235,8 @@ class Hybrid:
 
     def _run_all(self, obs: Observation, gps_ok: bool, lanes_reliable: bool) -> None:
         """Every tracker computes its command at its own rate from the same observation (with
-        ``vision_gate`` and GPS to fall back on, pp-vision keeps the last reliable vision path).
-        ``lanes_reliable``: equation 7 on ``obs.lanes``."""
+        ``vision_gate`` and a pose to fall back on, ``gps_ok``, pp-vision keeps the last reliable
+        vision path). ``lanes_reliable``: equation 7 on ``obs.lanes``."""
         vision_obs = obs
         if self.p.vision_gate:
             if lanes_reliable:
@@ -268,13 +274,20 @@ class Hybrid:
                 fix = None
         if fix is not None and self.p.fix_check and self.dr is not None and not self.dr.plausible(obs, fix):
             gps_ok, fix = False, None  # RTK fixed, but not where the car can be: a multipath jump, a frozen output
-        if eq7 and fix is not None and self.p.map_agreement > 0.0:
-            eq7 = agrees_with_map(obs.lanes, obs.t, obs.speed, self.hdmap, self.station, fix, self.p.map_agreement)
+        if eq7 and self.p.map_agreement > 0.0:
+            pose, tolerance = fix, self.p.map_agreement
+            if pose is None and self.p.dr_agreement and self.dr is not None and self.dr.trusted:
+                try:  # no fix to compare with: the dead-reckoned pose, within its own uncertainty
+                    pose, tolerance = self.dr.pose(obs), tolerance + 3.0 * self.dr.sigma
+                except HybridtrackError:
+                    pose = None
+            if pose is not None:
+                eq7 = agrees_with_map(obs.lanes, obs.t, obs.speed, self.hdmap, self.station, pose, tolerance)
         dr_ok = False
         if self.dr is not None:
             self.dr.update(obs, gps_ok, eq7, fix)
             dr_ok = not gps_ok and self.dr.trusted
-        self._run_all(obs, gps_ok, eq7)
+        self._run_all(obs, gps_ok or (self.p.dr_agreement and dr_ok), eq7)
         lanes_ok = self._lanes_ok(obs, eq7)
         complex_road = self._road_is_complex()
         wanted, why = choose(gps_ok, dr_ok, complex_road, lanes_ok, self.preview, self.station, obs.speed,

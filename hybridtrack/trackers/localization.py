@@ -14,6 +14,7 @@ from typing import NamedTuple
 
 from hybridtrack.errors import ObservationError
 from hybridtrack.geo import fix_to_utm
+from hybridtrack.sensors.nmea import QUALITY_RTK_FIXED
 from hybridtrack.trackers.base import Observation
 from hybridtrack.units import wrap_angle
 
@@ -147,6 +148,15 @@ class DeadReckoningParams:
     course_sigma: float = math.radians(0.3)  # [rad] one chord's course (overlapping chords: inflated)
     bias_outlier: float = 4.0  # [sigma] chord courses this far from the learned bias are a bias step ...
     bias_step_after: int = 5  # ... after this many in a row: the bias is learned afresh
+    weak_fixes: bool = False  # an RTK fixed position with a poor HDOP still corrects the filter (weighted)
+    weak_hdop: float = 3.0  # [-] from this HDOP on a fix is unreliable (paper Table 2) ...
+    nominal_hdop: float = 0.8  # [-] ... and its error is ``fix_sigma`` times HDOP over this
+    vision_walk: bool = False  # aided on the lane or by weak fixes, the bias walks at ``aided_walk`` ...
+    aided_walk: float = math.radians(0.1)  # [rad / sqrt(s)] ... (a drifting gyro can be followed)
+    slip_noise: bool = False  # the slip model's error (``slip_error``) is process noise across the course
+    yaw_check: bool = False  # a jump of the IMU yaw that its own yaw rate did not see is a bias step (magnetometer)
+    yaw_window: int = 5  # [cycles] the means of the yaw less the integrated rate compared before and after a jump
+    yaw_step_min: float = math.radians(0.4)  # [rad] a smaller jump is within the yaw's noise (0.1 deg 1-sigma)
 
 
 class DeadReckoning:
@@ -180,11 +190,17 @@ class DeadReckoning:
         self.last_fix_t = -math.inf
         self.source = "none"  # "gnss", "dead reckoning" or "none"
         self._lane_stamp = None
+        self._vision_t = -math.inf  # when a vision offset or a weak fix last bounded the dead-reckoned pose
         self._track: deque = deque()  # (t, x, y, slip, IMU course) at the fixes taken, for the course aiding
         self._bias_outliers = 0
         self.heading_bias, self.bias_var, self._bias_t = 0.0, self.p.heading_sigma**2, 0.0  # from the track
+        self.yaw_steps = 0.0  # [rad] the IMU yaw's bias steps the yaw check found, all added up
+        self._gyro: tuple[float, float, float] | None = None  # (stamp, yaw rate, integrated heading) last sample
+        self._residuals: deque = deque()  # the IMU yaw less the integrated yaw rate over the last cycles
+        self._jump_at: int | None = None  # where in them a jump was seen (it is confirmed ``yaw_window`` later)
+        self._since_jump = 0.0  # [m] driven since the jump (the distance the pose moved on the stepped yaw)
         self.rejected_fixes = 0  # fixes that failed the plausibility check
-        self._refused = None  # (t, x, y, since when) of the last refused fix
+        self._refused = None  # (t, x, y, since when, fix stamp) of the last refused fix
 
     @property
     def sigma(self) -> float:
@@ -218,6 +234,8 @@ class DeadReckoning:
             if self.source == "gnss":
                 self.source = "dead reckoning"
             return
+        if self.p.yaw_check:
+            self._check_yaw(obs)
         if gps_ok and fix is None:
             try:
                 fix = gnss_pose(obs, self.lever_x, self.utm_zone, self.gnss, self.yaw_correction)
@@ -229,7 +247,8 @@ class DeadReckoning:
             self._fix, self.last_fix_t, self.source = (obs.t, fix), obs.t, "gnss"
             return  # the same fix as last cycle: the filter waits for the next one (10 Hz)
         if self.z is not None:
-            self._predict(obs, imu.yaw - self.rear_slip_gain * obs.speed * imu.yaw_rate)
+            slip = self.rear_slip_gain * obs.speed * imu.yaw_rate
+            self._predict(obs, imu.yaw - slip, slip)
         if fix is not None:
             self._fix, self._fix_stamp = (obs.t, fix), obs.gnss.stamp
             r = self.p.fix_sigma**2
@@ -237,17 +256,24 @@ class DeadReckoning:
                 self.z, self.t, self._v = [fix.x, fix.y, 0.0], obs.t, max(obs.speed, 0.0)
                 self.P = [[r, 0.0, 0.0], [0.0, r, 0.0], [0.0, 0.0, self.p.heading_sigma**2]]
             else:
+                if self.p.course_aiding and self.source == "dead reckoning":
+                    # back from an outage: the course aiding goes on from the bias the filter followed
+                    # on the lane (a gyro that drifted meanwhile), not from the one before the outage
+                    self.heading_bias, self.bias_var, self._bias_t = self.z[2] - self.yaw_steps, self.P[2][2], obs.t
+                    self._track.clear()
                 self._correct((1.0, 0.0, 0.0), fix.x - self.z[0], r)
                 self._correct((0.0, 1.0, 0.0), fix.y - self.z[1], r)
                 if self.p.course_aiding:
                     slip = self.rear_slip_gain * obs.speed * imu.yaw_rate
-                    self._aid_course(obs.t, fix, imu.yaw - slip, slip)
+                    self._aid_course(obs.t, fix, imu.yaw - self.yaw_steps - slip, slip)
             self.last_fix_t, self.source = obs.t, "gnss"
             self.s = self.hdmap.project(fix.x, fix.y, self.s).s
             return
         if self.z is None:
             return
         self.source = "dead reckoning"
+        if self.p.weak_fixes and not gps_ok:
+            self._weak_fix(obs)
         proj = self.hdmap.project(self.z[0], self.z[1], self.s)
         self.s = proj.s
         lanes = obs.lanes
@@ -255,13 +281,33 @@ class DeadReckoning:
                 and getattr(lanes, "source", "both") == "both"
                 and abs(float(self.hdmap.route.kappa[proj.index])) <= 1.0 / self.p.vision_min_radius):
             # both lines measured, on a road straight enough that the fits' offset at the car is sound
-            self._lane_stamp = lanes.stamp
+            self._lane_stamp, self._vision_t = lanes.stamp, obs.t
             h = (-math.sin(proj.yaw), math.cos(proj.yaw), 0.0)  # the route's left normal
             innovation = -lanes.offset_at_vehicle - proj.lateral  # measured minus predicted offset in the lane
             r = self.p.vision_sigma**2
             P = self.P
             hph = h[0] * (P[0][0] * h[0] + P[0][1] * h[1]) + h[1] * (P[1][0] * h[0] + P[1][1] * h[1])
             if innovation * innovation <= self.p.vision_gate**2 * (hph + r):
+                self._correct(h, innovation, r)
+
+    def _weak_fix(self, obs: Observation) -> None:
+        """An RTK fixed position unreliable only by its geometry (HDOP at or above ``weak_hdop``: the
+        paper's limit, not good enough to steer on) is still a measurement for the filter, its error
+        scaled by HDOP against the nominal one, and gated at ``vision_gate`` sigma (a fix the
+        plausibility check refused has a nominal HDOP and never comes here)."""
+        g = obs.gnss
+        if (g is None or g.stamp is None or g.stamp == self._fix_stamp or g.quality != QUALITY_RTK_FIXED
+                or not math.isfinite(g.hdop) or g.hdop < self.p.weak_hdop):
+            return
+        try:
+            fix = gnss_pose(obs, self.lever_x, self.utm_zone, self.gnss, self.yaw_correction)
+        except ObservationError:
+            return
+        self._fix_stamp, self._vision_t = g.stamp, obs.t
+        r = (self.p.fix_sigma * g.hdop / self.p.nominal_hdop) ** 2
+        for i, h in ((0, (1.0, 0.0, 0.0)), (1, (0.0, 1.0, 0.0))):
+            innovation = (fix.x, fix.y)[i] - self.z[i]
+            if innovation * innovation <= self.p.vision_gate**2 * (self.P[i][i] + r):
                 self._correct(h, innovation, r)
 
     def plausible(self, obs: Observation, fix: Pose) -> bool:
@@ -277,14 +323,20 @@ class DeadReckoning:
             self._refused = None
             return True
         # refused; but fixes that keep moving as the odometry says for ``reanchor_after`` seconds are
-        # believed (then dead reckoning is what went wrong): a frozen output never does, a jump ends first
-        last = self._refused
-        self._refused = (obs.t, fix.x, fix.y, obs.t)
+        # believed (then dead reckoning is what went wrong): a frozen output never does, a jump ends first.
+        # Judged from one new fix to the next, as a displacement along the heading (a frozen output
+        # carried forward over its age would otherwise look as if it moved)
+        last, stamp = self._refused, obs.gnss.stamp
+        if last is not None and stamp == last[4]:
+            self.rejected_fixes += 1
+            return False
+        self._refused = (obs.t, fix.x, fix.y, obs.t, stamp)
         if last is not None:
-            t0, x0, y0, since = last
+            t0, x0, y0, since, _ = last
             step = obs.speed * (obs.t - t0)  # at a crawl a frozen output would look as if it moved right
-            if obs.speed > 2.0 and abs(math.hypot(fix.x - x0, fix.y - y0) - step) <= 0.1 + 0.05 * step:
-                self._refused = (obs.t, fix.x, fix.y, since)
+            dx, dy = fix.x - x0 - step * math.cos(fix.yaw), fix.y - y0 - step * math.sin(fix.yaw)
+            if obs.speed > 2.0 and math.hypot(dx, dy) <= 0.1 + 0.05 * step:
+                self._refused = (obs.t, fix.x, fix.y, since, stamp)
                 if obs.t - since >= self.p.reanchor_after:
                     self._refused = None
                     return True
@@ -326,39 +378,93 @@ class DeadReckoning:
         self.heading_bias += k * innovation
         self.bias_var = (1.0 - k) * var
         if abs(self.heading_bias) > p.bias_min:  # a fault's bias: the filter predicts with it too
-            self.z[2] = self.heading_bias
+            self.z[2] = self.yaw_steps + self.heading_bias
             self.P[2][2] = max(self.P[2][2], self.bias_var)
+
+    def _check_yaw(self, obs: Observation) -> None:
+        """The IMU yaw against its own yaw rate (``yaw_check``): the yaw less the integrated rate is
+        the yaw's bias plus noise, and a drifting gyro moves both alike, so only a step of the yaw
+        itself (a magnetometer disturbed by steel nearby) makes it jump. A sample further than
+        ``yaw_step_min`` from the mean of the ``yaw_window`` before it is a candidate; ``yaw_window``
+        cycles later the means after and before it decide. A step found is added to ``yaw_steps``
+        (taken off every heading from then on) and to the filter's bias, and the pose is moved back
+        by what the stepped yaw carried it across its course since the jump."""
+        imu, p, res = obs.imu, self.p, self._residuals
+        g = self._gyro
+        if g is not None and imu.stamp == g[0]:
+            return
+        if g is None or not 0.0 < imu.stamp - g[0] <= 0.2:  # a gap: start the integration afresh
+            self._gyro, self._jump_at = (imu.stamp, imu.yaw_rate, imu.yaw), None
+            res.clear()
+            return
+        heading = g[2] + 0.5 * (imu.yaw_rate + g[1]) * (imu.stamp - g[0])
+        self._gyro = (imu.stamp, imu.yaw_rate, heading)
+        res.append(wrap_angle(imu.yaw - heading))
+        n = p.yaw_window
+        if self._jump_at is not None:
+            self._since_jump += max(obs.speed, 0.0) * (imu.stamp - g[0])
+            k = self._jump_at
+            if len(res) - k < n:
+                return
+            before, after = list(res)[k - n:k], list(res)[k:k + n]
+            step = sum(after) / n - sum(before) / n
+            self._jump_at = None
+            if abs(step) > p.yaw_step_min:
+                self.yaw_steps += step
+                if self.z is not None:
+                    self.z[2] += step
+                    c, sn = math.cos(imu.yaw - self.z[2]), math.sin(imu.yaw - self.z[2])
+                    self.z[0] += self._since_jump * step * sn  # it moved along yaw + step: turned back
+                    self.z[1] -= self._since_jump * step * c
+                res.clear()
+                self._gyro = (imu.stamp, imu.yaw_rate, imu.yaw)
+                return
+        while len(res) > 2 * n:
+            res.popleft()
+        if self._jump_at is None and len(res) > n:
+            mean = sum(list(res)[-n - 1:-1]) / n
+            if abs(res[-1] - mean) > p.yaw_step_min:
+                self._jump_at, self._since_jump = len(res) - 1, 0.0
 
     @property
     def yaw_correction(self) -> float:
-        """[rad] what the GNSS pose's heading takes off the IMU yaw: the bias the RTK track shows
-        when it is beyond the IMU's own accuracy (``bias_min``), else nothing."""
-        return self.heading_bias if abs(self.heading_bias) > self.p.bias_min else 0.0
+        """[rad] what the GNSS pose's heading takes off the IMU yaw: the yaw's bias steps the yaw
+        check found, and the bias the RTK track shows when it is beyond the IMU's own accuracy
+        (``bias_min``)."""
+        aided = self.heading_bias if abs(self.heading_bias) > self.p.bias_min else 0.0
+        return self.yaw_steps + aided
 
     def _imu_fresh(self, obs: Observation) -> bool:
         imu = obs.imu
         return (imu is not None and math.isfinite(imu.yaw) and math.isfinite(imu.yaw_rate)
                 and obs.t - imu.stamp <= self.gnss.max_imu_age)
 
-    def _predict(self, obs: Observation, course: float) -> None:
-        """x += ds cos(c), y += ds sin(c) with c the rear axle's course (IMU yaw less its slip) less
-        the bias, ds from the mean wheel speed over the step; P = F P F^T + Q."""
+    def _predict(self, obs: Observation, course: float, slip: float = 0.0) -> None:
+        """x += ds cos(c), y += ds sin(c) with c the rear axle's course (IMU yaw less its modelled
+        slip ``slip``) less the bias, halfway through the step (in a tight curve the course turns by degrees
+        between two fixes), ds from the mean wheel speed over the step; P = F P F^T + Q,
+        Q: the odometry's error along the course and the slip model's (``slip_error`` of the slip)
+        across it, so that a tight curve's slip error is not learned as the IMU's bias."""
         dt = max(obs.t - self.t, 0.0)
         ds = 0.5 * (max(obs.speed, 0.0) + self._v) * dt
         self._v = max(obs.speed, 0.0)
         z, P = self.z, self.P
-        yaw = course - z[2]
+        yaw = course - 0.5 * obs.imu.yaw_rate * dt - z[2]  # the course halfway through the step
         c, sn = math.cos(yaw), math.sin(yaw)
         z[0] += ds * c
         z[1] += ds * sn
         a, b = ds * sn, -ds * c  # d(x, y) / d(bias)
         q = (self.p.odometry_scale * ds) ** 2  # along the heading
+        w = (self.p.slip_error * slip * ds) ** 2 if self.p.slip_noise else 0.0  # across it
         p02, p12, p22 = P[0][2], P[1][2], P[2][2]
-        p00 = P[0][0] + 2.0 * a * p02 + a * a * p22 + c * c * q
-        p01 = P[0][1] + a * p12 + b * p02 + a * b * p22 + c * sn * q
-        p11 = P[1][1] + 2.0 * b * p12 + b * b * p22 + sn * sn * q
+        p00 = P[0][0] + 2.0 * a * p02 + a * a * p22 + c * c * q + sn * sn * w
+        p01 = P[0][1] + a * p12 + b * p02 + a * b * p22 + c * sn * (q - w)
+        p11 = P[1][1] + 2.0 * b * p12 + b * b * p22 + sn * sn * q + c * c * w
         p02, p12 = p02 + a * p22, p12 + b * p22
-        p22 += self.p.bias_walk**2 * dt
+        walk = self.p.bias_walk
+        if self.p.vision_walk and self.source == "dead reckoning" and obs.t - self._vision_t <= 0.5:
+            walk = self.p.aided_walk  # the lane (or weak fixes) bound the pose: the bias may follow a drifting gyro
+        p22 += walk**2 * dt
         self.P = [[p00, p01, p02], [p01, p11, p12], [p02, p12, p22]]
         self.t = obs.t
 

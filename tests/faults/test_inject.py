@@ -149,3 +149,34 @@ def test_hybrid_brakes_steering_on_its_best_pose_when_nothing_is_trusted_and_dri
     assert sim.success and SafeState.MINIMAL_RISK_STOP in set(states.tolist())
     steer = sim.recorder.arrays()["steer_cmd"][states == SafeState.MINIMAL_RISK_STOP]
     assert np.ptp(steer) > 0.0  # it steers through the stop, it does not hold the last command
+
+
+def _dr_error(sim) -> float:
+    """[m] how far the hybrid's dead-reckoned position is from the true rear axle now."""
+    state = sim.model.state(sim.state_vec, sim.tick * sim.cfg.dt, sim.accel)
+    z = sim.driver.dr.z
+    return math.hypot(z[0] - state.x, z[1] - state.y)
+
+
+def test_hybrid_finds_a_yaw_step_its_yaw_rate_did_not_see_even_without_gnss():
+    faults = [Fault("gnss_outage", 3.0, 30.0), Fault("imu_bias_step", 5.0, 20.0, 3.0)]
+    sim = _drive("straight", "hybrid", faults, until=8.0)
+    assert math.degrees(sim.driver.dr.yaw_steps) == pytest.approx(3.0, abs=0.3)  # no RTK track to learn it from
+    clean = _drive("roundabout", "hybrid", [])  # tight turns, the yaw's own noise: no step is found
+    assert clean.success and clean.driver.dr.yaw_steps == 0.0
+
+
+def test_hybrid_does_not_reanchor_on_a_frozen_fix_that_its_age_carries_forward():
+    sim = _drive("straight", "hybrid", [Fault("frozen_fix", 3.0, 8.0)], until=10.5)
+    assert sim.driver.dr.rejected_fixes >= 100 and _dr_error(sim) < 0.6  # one fix a cycle, for 8 s
+
+
+def test_hybrid_follows_a_drifting_gyro_on_the_lane_and_with_weak_fixes():
+    # inside the tunnel: no RTK, the lane bounds the pose, and the bias follows the drift
+    sim = _drive("tunnel", "hybrid", [Fault("imu_drift", 8.0, 12.0, -0.3)], until=20.0)
+    assert math.degrees(sim.driver.dr.z[2]) == pytest.approx(-0.3 * 12.0, abs=0.8) and _dr_error(sim) < 0.8
+    # RTK fixed with a poor HDOP: not reliable to steer on, but it still bounds the dead-reckoned pose
+    faults = [Fault("hdop_spike", 3.0, 15.0, 8.0), Fault("imu_drift", 3.0, 15.0, 0.3),
+              Fault("camera_dropout", 3.0, 3.0)]
+    sim = _drive("straight", "hybrid", faults, until=17.0)
+    assert sim.success and _dr_error(sim) < 0.8
