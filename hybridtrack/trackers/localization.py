@@ -73,6 +73,20 @@ def gnss_pose(obs: Observation, lever_x: float, utm_zone: int, params: Localizat
     return Pose(ax - c * lever_x + step * c, ay - sn * lever_x + step * sn, yaw, v)
 
 
+REMATCH_LATERAL = 10.0  # [m] a match this far from the route is not the car's: it is matched afresh
+
+
+def follow(hdmap, x: float, y: float, s_hint: float | None, window: float = 8.0):
+    """The map match of (x, y) followed from ``s_hint`` (so that a road crossing itself keeps the
+    car on its branch), or matched afresh over the whole route when the followed one is more than
+    ``REMATCH_LATERAL`` from the route: after a long gap (no pose for a kilometre of pp-vision, a
+    re-anchored filter) the hint is stale, and following it ends on a far part of the route."""
+    proj = hdmap.project(x, y, s_hint, window)
+    if s_hint is not None and abs(proj.lateral) > REMATCH_LATERAL:
+        proj = hdmap.project(x, y)
+    return proj
+
+
 class GpsPathClient:
     """What both GPS trackers do first each cycle: the pose from GNSS and IMU, its station on the
     HD map (followed from the last one), and the map's 30 waypoints ahead of it."""
@@ -94,7 +108,7 @@ class GpsPathClient:
         ``HDMap.waypoints``); raises ObservationError or PathError."""
         src = self.pose_source
         pose = gnss_pose(obs, self.lever_x, self.utm_zone, self.params) if src is None else src(obs)
-        s = self.hdmap.project(pose.x, pose.y, self.s, 4.0 if self.s is not None else 8.0).s
+        s = follow(self.hdmap, pose.x, pose.y, self.s, 4.0 if self.s is not None else 8.0).s
         self.s = s
         return (pose, *self.hdmap.waypoints(s, N_WAYPOINTS))
 
@@ -267,14 +281,14 @@ class DeadReckoning:
                     slip = self.rear_slip_gain * obs.speed * imu.yaw_rate
                     self._aid_course(obs.t, fix, imu.yaw - self.yaw_steps - slip, slip)
             self.last_fix_t, self.source = obs.t, "gnss"
-            self.s = self.hdmap.project(fix.x, fix.y, self.s).s
+            self.s = follow(self.hdmap, fix.x, fix.y, self.s).s
             return
         if self.z is None:
             return
         self.source = "dead reckoning"
         if self.p.weak_fixes and not gps_ok:
             self._weak_fix(obs)
-        proj = self.hdmap.project(self.z[0], self.z[1], self.s)
+        proj = follow(self.hdmap, self.z[0], self.z[1], self.s)
         self.s = proj.s
         lanes = obs.lanes
         if (lanes_ok and lanes is not None and lanes.stamp != self._lane_stamp and lanes.offset_at_vehicle is not None

@@ -203,3 +203,14 @@ def test_stanley_reads_a_long_path_near_the_car_only():
     path = np.column_stack([s, np.zeros_like(s)])
     cmd = Stanley().steer(path, (2000.0, -0.5, 0.0), 10.0)  # (a solve of 4000 points would take seconds)
     assert cmd.steer == pytest.approx(Stanley().steer(path[1990:2050], (2000.0, -0.5, 0.0), 10.0).steer)
+
+
+def test_a_map_match_followed_from_a_stale_station_is_made_afresh():
+    from hybridtrack.trackers.localization import follow
+
+    hd = load_scenario("shuttle").hdmap  # the loop passes the tunnel 40 m from the circuit
+    i = hd.index(2826.0)
+    x, y = float(hd.route.x[i]), float(hd.route.y[i])
+    assert abs(hd.project(x, y, 1770.0, 4.0).lateral) > 10.0  # followed from a kilometre back: the tunnel
+    assert follow(hd, x, y, 1770.0, 4.0).s == pytest.approx(2826.0, abs=0.5)
+    assert follow(hd, x, y, 2825.0, 4.0).s == pytest.approx(2826.0, abs=0.5)
