@@ -28,6 +28,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
+import numpy as np
+
 from hybridtrack.errors import HybridtrackError
 from hybridtrack.maps.hdmap import HDMap
 from hybridtrack.observer.preview import TRACKERS, PreviewParams, cached_preview
@@ -61,13 +63,16 @@ class HybridParams:
     dr_agreement: bool = False  # without a fix: the map agreement and the vision gate use the dead-reckoned pose
     yaw_check: bool = False  # with dead reckoning: a jump of the IMU yaw its rate did not see is a bias step (faults)
     drift_aiding: bool = False  # with dead reckoning: follow a drifting gyro on the lane and with weak fixes (faults)
+    edge_stop: float = 0.0  # [m] brake while the footprint, on the pose trusted, is this close to the lane's
+    # limits (0: no check; faults)
 
 
 PAPER = HybridParams()
 IMPROVED = HybridParams(dwell=0.3, blend_time=0.1, bumpless=True, lane_debounce=0.1, anticipate=0.5, vision_gate=True,
                         map_agreement=0.5, dead_reckoning=True, foresee=True, room_min=0.1, stanley="stanley-plus",
                         fix_check=True, minimal_risk_stop=True, course_aiding=True, yaw_check=True,
-                        drift_aiding=True, dr_agreement=True)
+                        drift_aiding=True, dr_agreement=True, edge_stop=0.15)
+EDGE_HOLD = 2.0  # [s] the edge stop brakes this long after the footprint was last near a limit
 AGREEMENT_AT = 10.0  # [m] ahead of the rear axle, where the vision path and the map path are compared
 
 
@@ -213,6 +218,7 @@ class Hybrid:
             self.dr = DeadReckoning(hdmap, vehicle.gnss_x, hdmap.utm_zone, vehicle.rear_slip_gain, params=dr_params)
             for name in ("pp-gps", "stanley-gps"):
                 self.trackers[name].client.pose_source = self.dr.pose
+        self._footprint = np.array(vehicle.footprint())
         self.preview = cached_preview(hdmap, vehicle, PreviewParams(stanley=params.stanley)) if params.foresee else None
         self.reset()
 
@@ -228,6 +234,7 @@ class Hybrid:
         self._steer = steer
         self._lane_bad_since: float | None = None
         self._good_lanes = None
+        self._edge: tuple[float, str] | None = None  # (until when, why) the edge stop brakes
         self.switches: list[dict] = []
         self.signals: tuple[bool, bool, bool] | None = None
         if self.dr is not None:
@@ -321,7 +328,33 @@ class Hybrid:
             if a >= 1.0:
                 self._blend_from = None
         self._steer = steer
+        if self.p.edge_stop > 0.0:
+            edge = self._near_edge(obs, fix if gps_ok else None, dr_ok and not lanes_ok)
+            if edge is not None:
+                self._edge = (obs.t + EDGE_HOLD, edge)
+            if self._edge is not None and obs.t <= self._edge[0]:
+                # steer on as chosen, and brake (held a while: the footprint swings back and forth
+                # across the margin as the car yaws): a minimal-risk stop tried before the lane is left
+                return SteeringCommand(steer, source=wanted, reason=f"{why} edge: {self._edge[1]}", stop=True)
         return SteeringCommand(steer, source=wanted, reason=why)
+
+    def _near_edge(self, obs: Observation, fix, dr_ok: bool) -> str | None:
+        """Which limit of the lane the car's footprint is within ``edge_stop`` of, on the GNSS pose
+        (``fix``) or else the trusted dead-reckoned one (``dr_ok``: only where no vision path says
+        otherwise, as its error can be that large); None when it is clear or with no pose to judge by."""
+        pose = fix
+        if pose is None and dr_ok:
+            try:
+                pose = self.dr.pose(obs)
+            except HybridtrackError:
+                return None
+        s = self.station
+        if pose is None or s is None:
+            return None
+        left, right = self.hdmap.corridor_excess(pose.x, pose.y, pose.yaw, self._footprint, s)
+        if max(left, right) <= -self.p.edge_stop:
+            return None
+        return f"{'left' if left > right else 'right'} limit {max(-left, -right):.2f} m away"
 
     def _minimal_risk_stop(self, obs: Observation, why: str) -> SteeringCommand | None:
         """Nothing to trust (``minimal_risk_stop``): brake to a standstill steering pp-gps on the

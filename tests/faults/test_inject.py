@@ -180,3 +180,14 @@ def test_hybrid_follows_a_drifting_gyro_on_the_lane_and_with_weak_fixes():
               Fault("camera_dropout", 3.0, 3.0)]
     sim = _drive("straight", "hybrid", faults, until=17.0)
     assert sim.success and _dr_error(sim) < 0.8
+
+
+def test_hybrid_brakes_before_its_footprint_leaves_the_lane_that_a_derated_steering_cannot_hold():
+    # the shuttle's second steep curve with the steering rate at 35 %: even the reference driver,
+    # which knows the true state, leaves the lane there; the hybrid tries a minimal-risk stop first
+    faults = [Fault("actuator_rate", 109.0, 6.0, 0.35)]
+    reference = _drive("shuttle", "reference", faults, until=125.0)
+    assert not reference.success
+    sim = _drive("shuttle", "hybrid", faults, until=125.0)
+    assert sim.success or "(minimal_risk_stop)" in sim.reason  # braking when it left, if it did
+    assert SafeState.MINIMAL_RISK_STOP in set(sim.recorder.arrays()["safe"].tolist())
