@@ -14,11 +14,11 @@ from typing import NamedTuple
 
 from hybridtrack.errors import ObservationError
 from hybridtrack.geo import fix_to_utm
-from hybridtrack.sensors.nmea import QUALITY_RTK_FIXED
 from hybridtrack.trackers.base import Observation
 from hybridtrack.units import wrap_angle
 
 N_WAYPOINTS = 30  # the paper's global path: 30 map points, 1 m apart
+RTK_FIXED = 4  # GGA fix quality of an RTK fixed solution (sensors.nmea's, not imported: it loads pynmea2)
 
 
 @dataclass(frozen=True)
@@ -310,7 +310,7 @@ class DeadReckoning:
         scaled by HDOP against the nominal one, and gated at ``vision_gate`` sigma (a fix the
         plausibility check refused has a nominal HDOP and never comes here)."""
         g = obs.gnss
-        if (g is None or g.stamp is None or g.stamp == self._fix_stamp or g.quality != QUALITY_RTK_FIXED
+        if (g is None or g.stamp is None or g.stamp == self._fix_stamp or g.quality != RTK_FIXED
                 or not math.isfinite(g.hdop) or g.hdop < self.p.weak_hdop):
             return
         try:

@@ -214,3 +214,10 @@ def test_a_map_match_followed_from_a_stale_station_is_made_afresh():
     assert abs(hd.project(x, y, 1770.0, 4.0).lateral) > 10.0  # followed from a kilometre back: the tunnel
     assert follow(hd, x, y, 1770.0, 4.0).s == pytest.approx(2826.0, abs=0.5)
     assert follow(hd, x, y, 2825.0, 4.0).s == pytest.approx(2826.0, abs=0.5)
+
+
+def test_dead_reckoning_reads_rtk_fixed_as_the_nmea_reader_writes_it():
+    from hybridtrack.sensors.nmea import QUALITY_RTK_FIXED
+    from hybridtrack.trackers.localization import RTK_FIXED
+
+    assert RTK_FIXED == QUALITY_RTK_FIXED
