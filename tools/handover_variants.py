@@ -39,7 +39,8 @@ VARIANTS = {  # hybrid and what it is without each of its parts
     "hybrid without map agreement": replace(IMPROVED, map_agreement=0.0),
     "hybrid with the paper's Stanley": replace(IMPROVED, stanley="stanley-gps"),
     "hybrid without the fault checks": replace(IMPROVED, fix_check=False, minimal_risk_stop=False,
-                                                      course_aiding=False),
+                                                      course_aiding=False, yaw_check=False, drift_aiding=False,
+                                                      dr_agreement=False, edge_stop=0.0),
     "hybrid": IMPROVED,
 }
 

@@ -51,8 +51,8 @@ class HybridParams:
     lane_debounce: float = 0.0  # [s] a vision path must stay unreliable this long to count as unreliable
     anticipate: float = 0.0  # [s] a hand-over the map announces is blended in over this time before it
     vision_gate: bool = False  # with GPS reliable, pp-vision steers on the last vision path that passed eq. 7
-    map_agreement: float = 0.0  # [m] with GPS reliable, a vision path this far from the map path 10 m ahead
-    # is not reliable (0: no check)
+    map_agreement: float = 0.0  # [m] with GPS reliable (or ``dr_agreement``), a vision path this far from the
+    # map path 10 m ahead is not reliable (0: no check)
     dead_reckoning: bool = False  # the GPS trackers steer on a dead-reckoned pose while GNSS is unreliable
     foresee: bool = False  # hand over before the chosen tracker is predicted to leave its lane (preview.py)
     room_min: float = 0.1  # [m] a tracker predicted to keep less room than this ahead is about to fail
@@ -72,7 +72,7 @@ IMPROVED = HybridParams(dwell=0.3, blend_time=0.1, bumpless=True, lane_debounce=
                         map_agreement=0.5, dead_reckoning=True, foresee=True, room_min=0.1, stanley="stanley-plus",
                         fix_check=True, minimal_risk_stop=True, course_aiding=True, yaw_check=True,
                         drift_aiding=True, dr_agreement=True, edge_stop=0.15)
-EDGE_HOLD = 2.0  # [s] the edge stop brakes this long after the footprint was last near a limit
+EDGE_HOLD = 1.0  # [s] the edge stop brakes this long after the footprint was last near a limit
 AGREEMENT_AT = 10.0  # [m] ahead of the rear axle, where the vision path and the map path are compared
 
 
@@ -135,7 +135,7 @@ def choose(gps_ok: bool, dr_ok: bool, complex_road: bool, lanes_ok: bool, previe
 def agrees_with_map(lanes, t: float, speed: float, hdmap: HDMap, station: float | None, pose,
                     tolerance: float) -> bool:
     """Whether the vision path ``lanes.path`` (vehicle frame, taken at ``lanes.stamp`` and moved on
-    by ``speed`` to ``t``) and the map path (moved into the vehicle frame with the GNSS ``pose``;
+    by ``speed`` to ``t``) and the map path (moved into the vehicle frame with ``pose``, GNSS or dead-reckoned;
     at ``station`` where the car is matched) agree within ``tolerance`` [m] at AGREEMENT_AT
     metres ahead. A wrong-lane path, a fit of a false blob, or a map that no longer matches the
     road fail this; a path that does not reach that far agrees (nothing to compare)."""
@@ -272,7 +272,7 @@ class Hybrid:
         gps_ok = gps_reliable(obs.gnss, obs.t)
         eq7 = lane_reliable(obs.lanes)
         fix = None  # the GNSS pose now, computed once for the checks that need it
-        if gps_ok and (self.dr is not None or self.p.map_agreement > 0.0):
+        if gps_ok and (self.dr is not None or self.p.map_agreement > 0.0 or self.p.edge_stop > 0.0):
             client = self.trackers["pp-gps"].client
             try:
                 fix = gnss_pose(obs, client.lever_x, client.utm_zone, client.params,
@@ -284,8 +284,8 @@ class Hybrid:
         if eq7 and self.p.map_agreement > 0.0:
             pose, tolerance = fix, self.p.map_agreement
             if pose is None and self.p.dr_agreement and self.dr is not None and self.dr.trusted:
-                try:  # no fix to compare with: the dead-reckoned pose, within its own uncertainty
-                    pose, tolerance = self.dr.pose(obs), tolerance + 3.0 * self.dr.sigma
+                try:  # no fix to compare with: the filter's own pose (not last cycle's fix), within its uncertainty
+                    pose, tolerance = self.dr.best_guess(obs), tolerance + 3.0 * self.dr.sigma
                 except HybridtrackError:
                     pose = None
             if pose is not None:
@@ -340,8 +340,8 @@ class Hybrid:
 
     def _near_edge(self, obs: Observation, fix, dr_ok: bool) -> str | None:
         """Which limit of the lane the car's footprint is within ``edge_stop`` of, on the GNSS pose
-        (``fix``) or else the trusted dead-reckoned one (``dr_ok``: only where no vision path says
-        otherwise, as its error can be that large); None when it is clear or with no pose to judge by."""
+        (``fix``) or else the filter's trusted pose (``dr_ok``: only where no vision path steers, as
+        its error can be that large); None when it is clear or with no pose to judge by."""
         pose = fix
         if pose is None and dr_ok:
             try:
@@ -354,7 +354,7 @@ class Hybrid:
         left, right = self.hdmap.corridor_excess(pose.x, pose.y, pose.yaw, self._footprint, s)
         if max(left, right) <= -self.p.edge_stop:
             return None
-        return f"{'left' if left > right else 'right'} limit {max(-left, -right):.2f} m away"
+        return f"{'left' if left > right else 'right'} limit {-max(left, right):.2f} m away"
 
     def _minimal_risk_stop(self, obs: Observation, why: str) -> SteeringCommand | None:
         """Nothing to trust (``minimal_risk_stop``): brake to a standstill steering pp-gps on the

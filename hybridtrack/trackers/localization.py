@@ -204,7 +204,9 @@ class DeadReckoning:
         self.last_fix_t = -math.inf
         self.source = "none"  # "gnss", "dead reckoning" or "none"
         self._lane_stamp = None
-        self._vision_t = -math.inf  # when a vision offset or a weak fix last bounded the dead-reckoned pose
+        # when a vision offset or a weak fix was last measured, gated out or not: while they come, the bias
+        # walks faster (a drifting gyro), and if the gate shuts them out its growing uncertainty opens it again
+        self._aided_t = -math.inf
         self._track: deque = deque()  # (t, x, y, slip, IMU course) at the fixes taken, for the course aiding
         self._bias_outliers = 0
         self.heading_bias, self.bias_var, self._bias_t = 0.0, self.p.heading_sigma**2, 0.0  # from the track
@@ -260,25 +262,25 @@ class DeadReckoning:
         if fix is not None and self.z is not None and obs.gnss.stamp == self._fix_stamp:
             self._fix, self.last_fix_t, self.source = (obs.t, fix), obs.t, "gnss"
             return  # the same fix as last cycle: the filter waits for the next one (10 Hz)
+        slip = self.rear_slip_gain * obs.speed * imu.yaw_rate  # the rear axle's slip angle, modelled
         if self.z is not None:
-            slip = self.rear_slip_gain * obs.speed * imu.yaw_rate
             self._predict(obs, imu.yaw - slip, slip)
         if fix is not None:
             self._fix, self._fix_stamp = (obs.t, fix), obs.gnss.stamp
             r = self.p.fix_sigma**2
             if self.z is None:
-                self.z, self.t, self._v = [fix.x, fix.y, 0.0], obs.t, max(obs.speed, 0.0)
+                self.z, self.t, self._v = [fix.x, fix.y, self.yaw_steps], obs.t, max(obs.speed, 0.0)
                 self.P = [[r, 0.0, 0.0], [0.0, r, 0.0], [0.0, 0.0, self.p.heading_sigma**2]]
             else:
-                if self.p.course_aiding and self.source == "dead reckoning":
-                    # back from an outage: the course aiding goes on from the bias the filter followed
-                    # on the lane (a gyro that drifted meanwhile), not from the one before the outage
+                if (self.p.course_aiding and self._aided_t > self.last_fix_t
+                        and obs.t - self.last_fix_t >= self.p.course_window):
+                    # back from an outage in which the lane or weak fixes bounded the pose: the course
+                    # aiding goes on from the bias the filter followed (a gyro that drifted meanwhile),
+                    # not from the one before the outage
                     self.heading_bias, self.bias_var, self._bias_t = self.z[2] - self.yaw_steps, self.P[2][2], obs.t
                     self._track.clear()
-                self._correct((1.0, 0.0, 0.0), fix.x - self.z[0], r)
-                self._correct((0.0, 1.0, 0.0), fix.y - self.z[1], r)
+                self._correct_position(fix.x, fix.y, r)
                 if self.p.course_aiding:
-                    slip = self.rear_slip_gain * obs.speed * imu.yaw_rate
                     self._aid_course(obs.t, fix, imu.yaw - self.yaw_steps - slip, slip)
             self.last_fix_t, self.source = obs.t, "gnss"
             self.s = follow(self.hdmap, fix.x, fix.y, self.s).s
@@ -295,7 +297,7 @@ class DeadReckoning:
                 and getattr(lanes, "source", "both") == "both"
                 and abs(float(self.hdmap.route.kappa[proj.index])) <= 1.0 / self.p.vision_min_radius):
             # both lines measured, on a road straight enough that the fits' offset at the car is sound
-            self._lane_stamp, self._vision_t = lanes.stamp, obs.t
+            self._lane_stamp, self._aided_t = lanes.stamp, obs.t
             h = (-math.sin(proj.yaw), math.cos(proj.yaw), 0.0)  # the route's left normal
             innovation = -lanes.offset_at_vehicle - proj.lateral  # measured minus predicted offset in the lane
             r = self.p.vision_sigma**2
@@ -307,8 +309,8 @@ class DeadReckoning:
     def _weak_fix(self, obs: Observation) -> None:
         """An RTK fixed position unreliable only by its geometry (HDOP at or above ``weak_hdop``: the
         paper's limit, not good enough to steer on) is still a measurement for the filter, its error
-        scaled by HDOP against the nominal one, and gated at ``vision_gate`` sigma (a fix the
-        plausibility check refused has a nominal HDOP and never comes here)."""
+        scaled by HDOP against the nominal one, and gated on both axes together at ``vision_gate``
+        sigma each (a fix the plausibility check refused has a nominal HDOP and never comes here)."""
         g = obs.gnss
         if (g is None or g.stamp is None or g.stamp == self._fix_stamp or g.quality != RTK_FIXED
                 or not math.isfinite(g.hdop) or g.hdop < self.p.weak_hdop):
@@ -317,12 +319,16 @@ class DeadReckoning:
             fix = gnss_pose(obs, self.lever_x, self.utm_zone, self.gnss, self.yaw_correction)
         except ObservationError:
             return
-        self._fix_stamp, self._vision_t = g.stamp, obs.t
+        self._fix_stamp, self._aided_t = g.stamp, obs.t
         r = (self.p.fix_sigma * g.hdop / self.p.nominal_hdop) ** 2
-        for i, h in ((0, (1.0, 0.0, 0.0)), (1, (0.0, 1.0, 0.0))):
-            innovation = (fix.x, fix.y)[i] - self.z[i]
-            if innovation * innovation <= self.p.vision_gate**2 * (self.P[i][i] + r):
-                self._correct(h, innovation, r)
+        dx, dy = fix.x - self.z[0], fix.y - self.z[1]
+        if dx * dx / (self.P[0][0] + r) + dy * dy / (self.P[1][1] + r) <= 2.0 * self.p.vision_gate**2:
+            self._correct_position(fix.x, fix.y, r)
+
+    def _correct_position(self, x: float, y: float, r: float) -> None:
+        """A measured position (x, y) [m] with variance r on each axis."""
+        self._correct((1.0, 0.0, 0.0), x - self.z[0], r)
+        self._correct((0.0, 1.0, 0.0), y - self.z[1], r)
 
     def plausible(self, obs: Observation, fix: Pose) -> bool:
         """Whether a fix agrees with the pose the filter expects now (within ``fix_gate`` plus 4 sigma
@@ -400,7 +406,8 @@ class DeadReckoning:
         the yaw's bias plus noise, and a drifting gyro moves both alike, so only a step of the yaw
         itself (a magnetometer disturbed by steel nearby) makes it jump. A sample further than
         ``yaw_step_min`` from the mean of the ``yaw_window`` before it is a candidate; ``yaw_window``
-        cycles later the means after and before it decide. A step found is added to ``yaw_steps``
+        cycles later the means after and before it decide (the candidate itself in neither, so that
+        a single spike is no step). A step found is added to ``yaw_steps``
         (taken off every heading from then on) and to the filter's bias, and the pose is moved back
         by what the stepped yaw carried it across its course since the jump."""
         imu, p, res = obs.imu, self.p, self._residuals
@@ -418,13 +425,14 @@ class DeadReckoning:
         if self._jump_at is not None:
             self._since_jump += max(obs.speed, 0.0) * (imu.stamp - g[0])
             k = self._jump_at
-            if len(res) - k < n:
+            if len(res) - k <= n:
                 return
-            before, after = list(res)[k - n:k], list(res)[k:k + n]
+            before, after = list(res)[k - n:k], list(res)[k + 1:k + 1 + n]  # the jump's own sample in neither
             step = sum(after) / n - sum(before) / n
             self._jump_at = None
             if abs(step) > p.yaw_step_min:
                 self.yaw_steps += step
+                self._track.clear()  # its courses were taken on the stepped yaw
                 if self.z is not None:
                     self.z[2] += step
                     c, sn = math.cos(imu.yaw - self.z[2]), math.sin(imu.yaw - self.z[2])
@@ -476,7 +484,7 @@ class DeadReckoning:
         p11 = P[1][1] + 2.0 * b * p12 + b * b * p22 + sn * sn * q + c * c * w
         p02, p12 = p02 + a * p22, p12 + b * p22
         walk = self.p.bias_walk
-        if self.p.vision_walk and self.source == "dead reckoning" and obs.t - self._vision_t <= 0.5:
+        if self.p.vision_walk and self.source == "dead reckoning" and obs.t - self._aided_t <= 0.5:
             walk = self.p.aided_walk  # the lane (or weak fixes) bound the pose: the bias may follow a drifting gyro
         p22 += walk**2 * dt
         self.P = [[p00, p01, p02], [p01, p11, p12], [p02, p12, p22]]
