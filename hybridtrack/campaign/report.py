@@ -177,7 +177,7 @@ def plot_fault_outcomes(summary: dict, path: Path) -> Path:
     ax.set_xticks(x, [f"{t}\n{i}" for t, i in cols], fontsize=8)
     ax.set_ylabel("runs [%]")
     ax.set_ylim(0, 100)
-    ax.set_title("Fault runs: outcome per tracker and intensity (bars: left the lane, Wilson 95 %)")
+    ax.set_title("Fault runs: outcome per tracker and intensity\n(bars: left the lane, Wilson 95 %)", fontsize=10)
     ax.legend(loc="lower left", fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
