@@ -73,7 +73,8 @@ def gnss_pose(obs: Observation, lever_x: float, utm_zone: int, params: Localizat
     return Pose(ax - c * lever_x + step * c, ay - sn * lever_x + step * sn, yaw, v)
 
 
-REMATCH_LATERAL = 10.0  # [m] a match this far from the route is not the car's: it is matched afresh
+REMATCH_LATERAL = 10.0  # [m] a match this far from the route is not the car's: it is matched afresh (the
+# distance at which HDMap.project also stops following its hint; not imported: maps.hdmap loads yaml)
 
 
 def follow(hdmap, x: float, y: float, s_hint: float | None, window: float = 8.0):
