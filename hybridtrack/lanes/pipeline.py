@@ -29,6 +29,7 @@ import cv2
 import numpy as np
 
 from hybridtrack.errors import HybridtrackError
+from hybridtrack.jit import jit
 from hybridtrack.lanes.topview import TopView
 from hybridtrack.sensors.camera import IMAGE_HEIGHT, IMAGE_WIDTH, CameraModel
 
@@ -161,6 +162,7 @@ class LaneProcessor:
         self._x_mid = tv.x0 + 0.5 * tv.v0 * tv.sx
         self._x_half = 0.5 * tv.v0 * tv.sx
         self._row_x = tv.x0 + (tv.v0 - np.arange(tv.size)) * tv.sx  # [m] x of every top-view row
+        self._row_x_list = self._row_x.tolist()
         self._col_y = (tv.u0 - np.arange(tv.size)) * tv.sy  # [m] y of every top-view column
         self._rows = self._visible_rows(homography is None)
         self._map = self._nearest_map()
@@ -274,26 +276,18 @@ class LaneProcessor:
         """
         cfg = self.config
         nl, rows = 5, self._rows  # the rows below the visible ones are empty
-        idx = lab * np.int32(rows) + v  # lab is uint8: promote before the product
-        y = self._col_y[u]
-        per_row = np.empty((3, nl * rows))  # per (lane, row): pixel count, sum of y, sum of y^2
-        per_row[0] = np.bincount(idx, minlength=nl * rows)
-        per_row[1] = np.bincount(idx, weights=y, minlength=nl * rows)
-        per_row[2] = np.bincount(idx, weights=y * y, minlength=nl * rows)
+        # per (lane, row): pixel count, sum of y, sum of y^2; per lane: pixels, fit rows, farthest and nearest row
+        per_row, stats = _row_sums(u, v, lab, self._col_y, rows, self._fit_row)
         # one product with the row powers, fit rows | held-out rows: (3, 5, 2, 7) = sums of t^k, t^k y, t^k y^2
         m = (per_row.reshape(3 * nl, rows) @ self._row_pow_split[:rows]).reshape(3, nl, 2, 7)
         gram = m[0][..., self._hankel4]  # (5, 2, 4, 4): sums of t^(i+j)
         gram_fit, gram_val = gram[:, 0], gram[:, 1]
         vy_fit, vy_val = m[1, :, 0, :4], m[1, :, 1, :4]
         yy_val = m[2, :, 1, 0]
-        n_lr = per_row[0].reshape(nl, rows)
-        seen = n_lr > 0
-        first_row = seen.argmax(axis=1)  # the farthest row of each lane
-        last_row = rows - 1 - seen[:, ::-1].argmax(axis=1)  # its nearest row
         # per lane, few numbers: plain Python from here is faster than more numpy calls
-        counts = n_lr.sum(axis=1).tolist()
-        fit_rows = (seen & self._fit_row).sum(axis=1).tolist()  # distinct rows each fit rests on
-        hi_all, lo_all = self._row_x[first_row].tolist(), self._row_x[last_row].tolist()
+        counts, fit_rows, first_row, last_row = stats.tolist()  # fit_rows: distinct rows each fit rests on
+        row_x = self._row_x_list
+        hi_all, lo_all = [row_x[r] for r in first_row], [row_x[r] for r in last_row]
         span = [h - lo for h, lo in zip(hi_all, lo_all, strict=True)]  # meaningless for an empty lane
         valid = tuple(k > 0 and counts[k] >= cfg.min_pixels and span[k] >= cfg.min_span for k in range(nl))
         # each degree's (d+1) system padded to 4 x 4 with identity; an absent lane solves identity
@@ -400,6 +394,37 @@ class LaneProcessor:
                        "step": (t6 - t1) * 1e3}
         return LaneResult(path=path, lane_reliability=reliable, offset_at_vehicle=offset, lanes=lanes,
                           lane_width=self.lane_width, source=source, stamp=stamp, timings=timings)
+
+
+@jit
+def _row_sums(u, v, lab, col_y, rows, fit_row):
+    """``fit``'s pixel statistics in one pass: per (lane, row) the pixel count, the sum of y and
+    of y^2 (3 x (5 rows)); per lane (4 x 5) its pixel count, its fit rows (rows held in the fit
+    that hold a pixel), its farthest and its nearest row (0 and rows - 1 for a lane without a
+    pixel). The sums run in pixel order, as ``np.bincount``'s do."""
+    nl = 5
+    per_row = np.zeros((3, nl * rows))
+    for i in range(u.shape[0]):
+        k = np.int64(lab[i]) * rows + v[i]
+        y = col_y[u[i]]
+        per_row[0, k] += 1.0
+        per_row[1, k] += y
+        per_row[2, k] += y * y
+    stats = np.zeros((4, nl), dtype=np.int64)
+    for lane in range(nl):
+        first, last, n, fits = -1, rows - 1, 0, 0
+        for r in range(rows):
+            c = per_row[0, lane * rows + r]
+            if c > 0.0:
+                if first < 0:
+                    first = r
+                last = r
+                n += np.int64(c)
+                if fit_row[r]:
+                    fits += 1
+        stats[0, lane], stats[1, lane] = n, fits
+        stats[2, lane], stats[3, lane] = max(first, 0), last
+    return per_row, stats
 
 
 def paper_lane_reliability_px(lpts_u: float, road_width_px: float) -> bool:

@@ -15,6 +15,8 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
+from threadpoolctl import threadpool_limits
+
 from hybridtrack.errors import HybridtrackError, check_count
 
 EXECUTORS = ("local", "ray")
@@ -38,6 +40,17 @@ def check_executor(name: str, address: str | None = None) -> None:
         raise ExecutorError("--address is the address of a Ray cluster: it needs --executor ray")
     if address is not None and (not isinstance(address, str) or not address.strip()):
         raise ExecutorError(f"--address must be a Ray cluster's address (host:port, or 'auto'), got {address!r}")
+
+
+def run_task(fn: Callable, task: tuple):
+    """``fn(task)`` with every BLAS and OpenMP pool of the process at one thread.
+
+    A run's matrices are tiny (4 x 4 solves, 15 x 248 products): a second BLAS thread never
+    helps them, and OpenBLAS's idle threads spin after every call, taking the core from the run
+    beside it. On this 2-core machine a one-process drive took 11 % less time with one thread,
+    with results identical to the last bit (docs/scale.md). The limits are restored afterwards."""
+    with threadpool_limits(limits=1):
+        return fn(task)
 
 
 class _Executor:
@@ -70,14 +83,14 @@ class LocalExecutor(_Executor):
         next one runs alone, and if it kills its worker too, it (and only it) is given up."""
         if self.workers == 1:
             for i, task in enumerate(tasks):
-                yield i, True, fn(task)
+                yield i, True, run_task(fn, task)
             return
         todo, alone = list(range(len(tasks))), False
         while todo:
             batch = todo[:1] if alone else todo
             failed: list[int] = []
             with ProcessPoolExecutor(max_workers=1 if alone else self.workers) as pool:
-                pending = {pool.submit(fn, tasks[i]): i for i in batch}
+                pending = {pool.submit(run_task, fn, tasks[i]): i for i in batch}
                 while pending:
                     finished, _ = wait(pending, return_when=FIRST_COMPLETED)
                     for fut in finished:
@@ -135,8 +148,8 @@ class RayExecutor(_Executor):
         """(index, True, result) as tasks finish; (index, False, exception) for one that failed in Ray
         (its worker died, the node was lost)."""
         ray = self.ray
-        remote = ray.remote(num_cpus=1, max_retries=1)(fn)
-        refs = {remote.remote(task): i for i, task in enumerate(tasks)}
+        remote = ray.remote(num_cpus=1, max_retries=1)(run_task)
+        refs = {remote.remote(fn, task): i for i, task in enumerate(tasks)}
         pending = list(refs)
         try:
             while pending:

@@ -30,15 +30,31 @@ class ImuSample:
 
 
 class SimulatedImu:
+    """Three normal draws a sample (bias walk, yaw noise, rate noise), from its own generator.
+
+    The draws are taken from the generator in blocks: ``rng.normal(0, s)`` is ``s`` times the
+    generator's next standard normal, so a block of standard normals scaled one by one gives the
+    very numbers that three ``normal`` calls a sample would, in the same order."""
+
+    BLOCK = 3 * 512  # standard normals drawn at a time (512 samples)
+
     def __init__(self, config: ImuConfig, rng: np.random.Generator):
         self.config = config
         self.rng = rng
         self.bias = float(rng.normal(0.0, config.initial_bias))
+        self._walk = config.bias_walk * math.sqrt(1.0 / config.rate_hz)
+        self._z: list[float] = []
+        self._next = 0
 
     def measure(self, t: float, yaw: float, yaw_rate: float) -> ImuSample:
         c = self.config
-        self.bias += float(self.rng.normal(0.0, c.bias_walk * math.sqrt(1.0 / c.rate_hz)))
+        k = self._next
+        if k + 3 > len(self._z):
+            self._z, k = self.rng.standard_normal(self.BLOCK).tolist(), 0
+        z = self._z
+        self._next = k + 3
+        self.bias += self._walk * z[k]
         sigma = c.sigma_dynamic if abs(yaw_rate) > c.dynamic_above else c.sigma_static
-        yaw_m = wrap_angle(yaw + self.bias + self.rng.normal(0.0, sigma))
-        rate_m = yaw_rate + float(self.rng.normal(0.0, c.rate_sigma))
+        yaw_m = wrap_angle(yaw + self.bias + sigma * z[k + 1])
+        rate_m = yaw_rate + c.rate_sigma * z[k + 2]
         return ImuSample(stamp=t, yaw=yaw_m, yaw_rate=rate_m)

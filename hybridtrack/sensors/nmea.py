@@ -202,7 +202,7 @@ class NmeaReader:
             tod = _tod(msg.timestamp)
             speed = knots_to_mps(float(msg.spd_over_grnd)) if msg.spd_over_grnd not in (None, "") else None
             course = float(msg.true_course) if msg.true_course not in (None, "") else None
-            date = msg.datestamp if msg.datestamp else None
+            date = msg.datestamp or None  # (pynmea2 parses the date at every access)
         except (AttributeError, ValueError, TypeError) as exc:
             raise NmeaError(f"RMC with a malformed field: {exc}") from exc
         self._rmc = {round(tod, 2): {"speed": speed, "course": course, "date": date}}

@@ -33,19 +33,24 @@ class OracleSegmenter:
         self.min_px = min_px  # [px] thinnest line drawn (the network's output is never thinner)
         self.max_range = max_range  # [m]
         self.painted = [b.painted() for b in hdmap.boundaries]  # per boundary: which of its samples carry paint
+        self._extents = [(float(b.s[0]), float(b.s[-1]), float(b.offset)) for b in hdmap.boundaries]
         # one image, cleared and drawn again every frame (valid until the next render): for a caller that
         # processes each frame before asking for the next, as the simulator does; no fresh pages to fault in
         self._image = np.zeros((camera.height, camera.width), dtype=np.uint8) if reuse_image else None
+        # nothing is drawn above the horizon (every ground point in front of the camera images below it)
+        # nor above the highest false blob: those rows stay zero and are not cleared again
+        horizon = camera.K[1, 2] - camera.fx * math.tan(camera.pitch)
+        self._clear_from = max(0, min(math.floor(horizon) - 1, int(0.55 * camera.height) - 21))
 
     def labels_for(self, s: float, lateral: float) -> dict[int, int]:
         """Boundary index -> CULane label (1..4) for a vehicle at station s, offset ``lateral``."""
         left, right = [], []
-        for i, b in enumerate(self.hdmap.boundaries):
-            if b.s[0] > s + self.max_range or b.s[-1] < s:
+        for i, (s0, s1, offset) in enumerate(self._extents):
+            if s0 > s + self.max_range or s1 < s:
                 continue
-            if b.s[0] > s + 5.0:  # starts ahead (a layout change): it belongs to the road ahead
+            if s0 > s + 5.0:  # starts ahead (a layout change): it belongs to the road ahead
                 continue
-            d = b.offset - lateral
+            d = offset - lateral
             (left if d > 0 else right).append((abs(d), i))
         out = {}
         for label, (_, i) in zip((2, 1), sorted(left), strict=False):
@@ -62,7 +67,7 @@ class OracleSegmenter:
             img = np.zeros((cam.height, cam.width), dtype=np.uint8)
         else:
             img = self._image
-            img.fill(0)
+            img[self._clear_from :].fill(0)
         c, sn = math.cos(yaw), math.sin(yaw)
         lines = []  # (label, ground outline points, points per painted run) of every line in view
         for i, label in self.labels_for(s, lateral).items():
@@ -115,8 +120,12 @@ def _run_polygons(uv: np.ndarray, counts: np.ndarray) -> list[np.ndarray]:
     """Image polygons of one line's painted runs: uv holds the left outline of every run, then the
     right one (``_strip_outline``'s order); a run with a point behind the camera is dropped."""
     verts, keep = _polygon_vertices(uv, counts)
-    ends = np.cumsum(2 * counts)
-    return [verts[e - 2 * k : e] for k, e, ok in zip(counts, ends, keep, strict=True) if ok]
+    polys, end = [], 0
+    for k, ok in zip(counts.tolist(), keep.tolist(), strict=True):
+        end += 2 * k
+        if ok:
+            polys.append(verts[end - 2 * k : end])
+    return polys
 
 
 @jit

@@ -83,16 +83,14 @@ class Recorder:
 
     def __init__(self):
         self.columns: dict[str, list] = {k: [] for k in self.KEYS}
+        self._appends = [self.columns[k].append for k in self.KEYS]  # in KEYS order
 
     def add(self, t: float, state, steer_cmd: float, accel: float, proj, active: int, safe: SafeState, fix) -> None:
-        c = self.columns
-        for k, val in (("t", t), ("x", state.x), ("y", state.y), ("yaw", state.yaw), ("v", state.v),
-                       ("steer", state.steer), ("steer_cmd", steer_cmd), ("yaw_rate", state.yaw_rate),
-                       ("slip", state.slip), ("accel", accel), ("s", proj.s), ("lateral", proj.lateral),
-                       ("path_yaw", proj.yaw), ("active", active if safe is SafeState.TRACKING else -1),
-                       ("safe", int(safe)), ("gq", fix.quality if fix else -1),
-                       ("hdop", fix.hdop if fix else np.nan)):
-            c[k].append(val)
+        for append, val in zip(self._appends, (
+                t, state.x, state.y, state.yaw, state.v, state.steer, steer_cmd, state.yaw_rate, state.slip, accel,
+                proj.s, proj.lateral, proj.yaw, active if safe is SafeState.TRACKING else -1, int(safe),
+                fix.quality if fix else -1, fix.hdop if fix else np.nan), strict=True):
+            append(val)
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {k: np.asarray(v) for k, v in self.columns.items()}
