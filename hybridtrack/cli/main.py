@@ -315,15 +315,16 @@ def roads_generate(
     out: Annotated[Path, typer.Option(help="folder to write the scenario files into")],
     profile: Annotated[str, typer.Option(help="mixed | urban | rural")] = "mixed",
     strict: Annotated[bool, typer.Option(help="refuse (instead of skip) a road the reference cannot drive")] = False,
+    workers: Annotated[int, typer.Option(help="processes for the drivability checks (default: both cores)")] = 2,
 ) -> None:
     """Write N random roads (scenario files) that the reference driver can drive."""
     from hybridtrack.roads import check_generate, generate_roads
 
-    check_generate(n, seed, profile, out)  # before the progress bar opens
+    check_generate(n, seed, profile, out, workers)  # before the progress bar opens
     with Progress(TextColumn("[bold]roads"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                   TextColumn("{task.description}"), console=err_console, transient=True) as bar:
         task = bar.add_task("", total=n)
-        made = generate_roads(n, seed, out, profile, strict,
+        made = generate_roads(n, seed, out, profile, strict, workers=workers,
                               progress=lambda done, total, name: bar.update(task, completed=done, description=name))
     for name, why in made.skipped:
         console.print(f"[yellow]skipped {name}:[/yellow] not drivable, the reference failed ({why})")
@@ -400,8 +401,9 @@ def campaign(
             else:
                 tmp = tempfile.TemporaryDirectory(prefix="hybridtrack-roads-")
                 roads_dir = Path(tmp.name)
-            made = generate_roads(generate, seed, roads_dir, profile, progress=lambda done, total, name: bar.update(
-                task, completed=done, total=total, description=f"generating {name}"))
+            made = generate_roads(generate, seed, roads_dir, profile, workers=workers, executor=executor,
+                                  address=address, progress=lambda done, total, name: bar.update(
+                                      task, completed=done, total=total, description=f"generating {name}"))
             files = made.written
             for name, why in made.skipped:
                 console.print(f"[yellow]skipped {name}:[/yellow] not drivable, the reference failed ({why})")

@@ -365,45 +365,82 @@ def check_drivable(path: str | Path) -> str | None:
     return None if res.success else res.failure_reason
 
 
-def check_generate(n: int, seed: int, profile: str, out: str | Path) -> RoadProfile:
+def check_generate(n: int, seed: int, profile: str, out: str | Path, workers: int | None = None) -> RoadProfile:
     """The arguments of ``generate_roads``, checked before anything is drawn; returns the profile."""
     check_count("--n", n, 1, RoadGenerationError)
     check_count("--seed", seed, 0, RoadGenerationError)
+    if workers is not None:
+        check_count("--workers", workers, 1, RoadGenerationError)
     if Path(out).exists() and not Path(out).is_dir():
         raise RoadGenerationError(f"--out {out} exists and is not a directory")
     return get_profile(profile)
 
 
+def _check_task(task: tuple[str]) -> str | None:
+    return check_drivable(*task)
+
+
 def generate_roads(n: int, seed: int, out: str | Path, profile: str = "mixed", strict: bool = False,
-                   check: bool = True, progress: Callable[[int, int, str], None] | None = None) -> GeneratedRoads:
+                   check: bool = True, progress: Callable[[int, int, str], None] | None = None,
+                   workers: int | None = None, executor: str = "local", address: str | None = None) -> GeneratedRoads:
     """Write ``n`` drivable roads into ``out``: road seeds ``seed``, ``seed + 1``, ... A road the
-    reference cannot drive is skipped (the next seed is drawn instead), or with ``strict`` refused."""
-    prof = check_generate(n, seed, profile, out)
+    reference cannot drive is skipped (the next seed is drawn instead), or with ``strict`` refused.
+
+    The reference drives (the drivability checks) run on ``executor`` (``workers`` processes, or a
+    Ray cluster at ``address``), as many roads at a time as are still missing; their outcomes are
+    then taken in seed order, so the files, the skipped roads and the errors are those of checking
+    one road after the other (roads drawn beyond the n-th drivable one are deleted again)."""
+    from hybridtrack.scale import make_executor
+
+    prof = check_generate(n, seed, profile, out, workers)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
     skipped: list[tuple[str, str]] = []
     k = seed
-    while len(written) < n:
-        if len(skipped) > 2 * n + 10:
-            raise RoadGenerationError(f"{len(skipped)} of the roads drawn were not drivable; last: "
-                                      f"{skipped[-1][0]}: {skipped[-1][1]}")
-        data = generate_road(k, prof)
-        path = out / f"{data['name']}.yaml"
-        path.write_text(f"# hybridtrack roads generate --profile {prof.name}: road seed {k}\n"
-                        + yaml.safe_dump(data, sort_keys=False, width=120, default_flow_style=None), encoding="utf-8")
-        why = check_drivable(path) if check else None
-        if why is None:
-            written.append(path)
-        else:
-            path.unlink()
-            if strict:
-                raise RoadGenerationError(f"road {data['name']} is not drivable: the reference driver failed "
-                                          f"({why}); without --strict it is skipped")
-            skipped.append((data["name"], why))
-        if progress:
-            progress(len(written), n, data["name"])
-        k += 1
+    with make_executor(executor, workers, address) as ex:
+        while len(written) < n:
+            batch = []  # (name, path) of the roads drawn this round, in seed order
+            for _ in range(n - len(written)):
+                data = generate_road(k, prof)
+                path = out / f"{data['name']}.yaml"
+                path.write_text(f"# hybridtrack roads generate --profile {prof.name}: road seed {k}\n"
+                                + yaml.safe_dump(data, sort_keys=False, width=120, default_flow_style=None),
+                                encoding="utf-8")
+                batch.append((data["name"], path))
+                k += 1
+            if check:
+                done = 0
+
+                def tick(i: int, why, batch=batch) -> None:
+                    nonlocal done
+                    done += why is None
+                    if progress:
+                        progress(min(n, len(written) + done), n, batch[i][0])
+
+                verdicts = ex.map(_check_task, [(str(path),) for _, path in batch], tick)
+            else:
+                verdicts = [None] * len(batch)
+            for j, ((name, path), why) in enumerate(zip(batch, verdicts, strict=True)):
+                if len(written) == n or len(skipped) > 2 * n + 10:
+                    for _, later in batch[j:]:  # drawn in this round, not needed (or not reached)
+                        later.unlink()
+                    break
+                if why is None:
+                    written.append(path)
+                    continue
+                path.unlink()
+                if strict:
+                    for _, later in batch[j + 1:]:
+                        later.unlink()
+                    raise RoadGenerationError(f"road {name} is not drivable: the reference driver failed "
+                                              f"({why}); without --strict it is skipped")
+                skipped.append((name, why))
+            if len(written) < n and len(skipped) > 2 * n + 10:
+                raise RoadGenerationError(f"{len(skipped)} of the roads drawn were not drivable; last: "
+                                          f"{skipped[-1][0]}: {skipped[-1][1]}")
+            if progress and not check:
+                progress(len(written), n, batch[-1][0])
     return GeneratedRoads(written, skipped)
 
 

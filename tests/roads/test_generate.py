@@ -107,11 +107,23 @@ def test_an_undrivable_road_is_skipped_or_refused(tmp_path, monkeypatch):
 
     monkeypatch.setattr(gen, "check_drivable", lambda path: "footprint crossed the curb" if "00002" in str(path)
                         else None)
-    made = gen.generate_roads(3, 1, tmp_path / "skip", "mixed")
+    made = gen.generate_roads(3, 1, tmp_path / "skip", "mixed", workers=1)
     assert [p.stem for p in made.written] == ["mixed-00001", "mixed-00003", "mixed-00004"]
     assert made.skipped == [("mixed-00002", "footprint crossed the curb")]
+    assert sorted(p.stem for p in (tmp_path / "skip").iterdir()) == ["mixed-00001", "mixed-00003", "mixed-00004"]
     with pytest.raises(RoadGenerationError, match="road mixed-00002 is not drivable"):
-        gen.generate_roads(3, 1, tmp_path / "strict", "mixed", strict=True)
+        gen.generate_roads(3, 1, tmp_path / "strict", "mixed", strict=True, workers=1)
+    assert sorted(p.stem for p in (tmp_path / "strict").iterdir()) == ["mixed-00001"]  # what came before it stays
+
+
+def test_checks_in_a_pool_give_the_files_of_checking_one_road_after_the_other(tmp_path):
+    # road seed 1105 of the mixed profile is one the reference cannot drive
+    one = generate_roads(2, 1104, tmp_path / "one", "mixed", workers=1)
+    pool = generate_roads(2, 1104, tmp_path / "pool", "mixed", workers=2)
+    assert [p.name for p in pool.written] == [p.name for p in one.written] == ["mixed-01104.yaml", "mixed-01106.yaml"]
+    assert pool.skipped == one.skipped and [name for name, _ in pool.skipped] == ["mixed-01105"]
+    assert [p.read_text() for p in pool.written] == [p.read_text() for p in one.written]
+    assert sorted(p.name for p in (tmp_path / "pool").iterdir()) == ["mixed-01104.yaml", "mixed-01106.yaml"]
 
 
 @pytest.mark.parametrize(("kwargs", "message"), [
