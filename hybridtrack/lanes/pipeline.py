@@ -266,7 +266,7 @@ class LaneProcessor:
         """The 4 x 3 least-squares fits and the held-out choice, vectorised over lanes.
 
         x depends on the row only and y on the column only, so per (lane, row) the pixel count
-        and the sums of u and u^2 are all the fits need: three ``bincount`` calls. Every
+        and the sums of y and y^2 are all the fits need: one compiled pass (``_row_sums``). Every
         ``holdout``-th row is held out. A matrix product with the powers [t^0 .. t^6] of the
         rows gives each lane's sufficient statistics (Gram matrix of [1, t, t^2, t^3], moments
         with y, y'y) for the fit rows and the held-out rows. The fits solve the normal equations
@@ -405,6 +405,8 @@ def _row_sums(u, v, lab, col_y, rows, fit_row):
     nl = 5
     per_row = np.zeros((3, nl * rows))
     for i in range(u.shape[0]):
+        if lab[i] >= nl or v[i] >= rows:
+            raise ValueError("a lane label above 4 or a pixel below the visible rows of the top view")
         k = np.int64(lab[i]) * rows + v[i]
         y = col_y[u[i]]
         per_row[0, k] += 1.0

@@ -16,6 +16,8 @@ A road is kept only if the ``reference`` driver succeeds on it (noise seed 0).
 from __future__ import annotations
 
 import math
+import shutil
+import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -365,19 +367,27 @@ def check_drivable(path: str | Path) -> str | None:
     return None if res.success else res.failure_reason
 
 
-def check_generate(n: int, seed: int, profile: str, out: str | Path, workers: int | None = None) -> RoadProfile:
+def check_generate(n: int, seed: int, profile: str, out: str | Path, workers: int | None = None,
+                   executor: str = "local", address: str | None = None) -> RoadProfile:
     """The arguments of ``generate_roads``, checked before anything is drawn; returns the profile."""
+    from hybridtrack.scale import check_executor
+
     check_count("--n", n, 1, RoadGenerationError)
     check_count("--seed", seed, 0, RoadGenerationError)
     if workers is not None:
         check_count("--workers", workers, 1, RoadGenerationError)
+    check_executor(executor, address)
     if Path(out).exists() and not Path(out).is_dir():
         raise RoadGenerationError(f"--out {out} exists and is not a directory")
     return get_profile(profile)
 
 
-def _check_task(task: tuple[str]) -> str | None:
-    return check_drivable(*task)
+def _check_task(task: tuple[str]) -> tuple[bool, object]:
+    """(True, why or None), or (False, the exception the check raised): raised in seed order."""
+    try:
+        return True, check_drivable(*task)
+    except Exception as exc:  # noqa: BLE001 - generate_roads raises it when its road's turn comes
+        return False, exc
 
 
 def generate_roads(n: int, seed: int, out: str | Path, profile: str = "mixed", strict: bool = False,
@@ -387,12 +397,14 @@ def generate_roads(n: int, seed: int, out: str | Path, profile: str = "mixed", s
     reference cannot drive is skipped (the next seed is drawn instead), or with ``strict`` refused.
 
     The reference drives (the drivability checks) run on ``executor`` (``workers`` processes, or a
-    Ray cluster at ``address``), as many roads at a time as are still missing; their outcomes are
-    then taken in seed order, so the files, the skipped roads and the errors are those of checking
-    one road after the other (roads drawn beyond the n-th drivable one are deleted again)."""
+    Ray cluster at ``address``), as many roads at a time as are still missing. The roads of a
+    round are drawn into a hidden folder inside ``out`` and their outcomes taken in seed order:
+    only the drivable roads up to the n-th are moved into ``out``, so the files, the skipped roads
+    and the errors are those of checking one road after the other, and a run that stops (an error,
+    Ctrl-C) leaves no road behind that was not found drivable."""
     from hybridtrack.scale import make_executor
 
-    prof = check_generate(n, seed, profile, out, workers)
+    prof = check_generate(n, seed, profile, out, workers, executor, address)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
@@ -400,42 +412,42 @@ def generate_roads(n: int, seed: int, out: str | Path, profile: str = "mixed", s
     k = seed
     with make_executor(executor, workers, address) as ex:
         while len(written) < n:
-            batch = []  # (name, path) of the roads drawn this round, in seed order
-            for _ in range(n - len(written)):
-                data = generate_road(k, prof)
-                path = out / f"{data['name']}.yaml"
-                path.write_text(f"# hybridtrack roads generate --profile {prof.name}: road seed {k}\n"
-                                + yaml.safe_dump(data, sort_keys=False, width=120, default_flow_style=None),
-                                encoding="utf-8")
-                batch.append((data["name"], path))
-                k += 1
-            if check:
-                done = 0
+            drawing = Path(tempfile.mkdtemp(prefix=".drawing-", dir=out))
+            try:
+                batch = []  # (name, path in the hidden folder) of the roads drawn this round, in seed order
+                for _ in range(n - len(written)):
+                    data = generate_road(k, prof)
+                    path = drawing / f"{data['name']}.yaml"
+                    path.write_text(f"# hybridtrack roads generate --profile {prof.name}: road seed {k}\n"
+                                    + yaml.safe_dump(data, sort_keys=False, width=120, default_flow_style=None),
+                                    encoding="utf-8")
+                    batch.append((data["name"], path))
+                    k += 1
+                verdicts = [(True, None)] * len(batch)
+                if check:
+                    done = 0
 
-                def tick(i: int, why, batch=batch) -> None:
-                    nonlocal done
-                    done += why is None
-                    if progress:
-                        progress(min(n, len(written) + done), n, batch[i][0])
+                    def tick(i: int, verdict, batch=batch) -> None:
+                        nonlocal done
+                        done += verdict == (True, None)
+                        if progress:
+                            progress(min(n, len(written) + done), n, batch[i][0])
 
-                verdicts = ex.map(_check_task, [(str(path),) for _, path in batch], tick)
-            else:
-                verdicts = [None] * len(batch)
-            for j, ((name, path), why) in enumerate(zip(batch, verdicts, strict=True)):
-                if len(written) == n or len(skipped) > 2 * n + 10:
-                    for _, later in batch[j:]:  # drawn in this round, not needed (or not reached)
-                        later.unlink()
-                    break
-                if why is None:
-                    written.append(path)
-                    continue
-                path.unlink()
-                if strict:
-                    for _, later in batch[j + 1:]:
-                        later.unlink()
-                    raise RoadGenerationError(f"road {name} is not drivable: the reference driver failed "
-                                              f"({why}); without --strict it is skipped")
-                skipped.append((name, why))
+                    verdicts = ex.map(_check_task, [(str(path),) for _, path in batch], tick)
+                for (name, path), (ran, why) in zip(batch, verdicts, strict=True):
+                    if len(written) == n or len(skipped) > 2 * n + 10:
+                        break  # the rest of the round is not needed (or not reached)
+                    if not ran:
+                        raise why
+                    if why is None:
+                        written.append(path.replace(out / path.name))
+                        continue
+                    if strict:
+                        raise RoadGenerationError(f"road {name} is not drivable: the reference driver failed "
+                                                  f"({why}); without --strict it is skipped")
+                    skipped.append((name, why))
+            finally:
+                shutil.rmtree(drawing, ignore_errors=True)
             if len(written) < n and len(skipped) > 2 * n + 10:
                 raise RoadGenerationError(f"{len(skipped)} of the roads drawn were not drivable; last: "
                                           f"{skipped[-1][0]}: {skipped[-1][1]}")

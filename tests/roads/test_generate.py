@@ -116,6 +116,26 @@ def test_an_undrivable_road_is_skipped_or_refused(tmp_path, monkeypatch):
     assert sorted(p.stem for p in (tmp_path / "strict").iterdir()) == ["mixed-00001"]  # what came before it stays
 
 
+def test_a_check_that_raises_leaves_only_the_roads_found_drivable_before_it(tmp_path, monkeypatch):
+    import hybridtrack.roads.generate as gen
+
+    def check(path):
+        if "00004" in str(path):
+            raise RoadGenerationError("the check itself broke")
+        return "footprint crossed the curb" if "00002" in str(path) else None
+
+    monkeypatch.setattr(gen, "check_drivable", check)
+    (tmp_path / "out").mkdir()
+    (tmp_path / "out" / "mixed-00006.yaml").write_text("mine")  # a file of the user's, of a seed never reached
+    with pytest.raises(RoadGenerationError, match="the check itself broke"):
+        gen.generate_roads(6, 1, tmp_path / "out", "mixed", workers=1)
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["mixed-00001.yaml", "mixed-00003.yaml",
+                                                                   "mixed-00006.yaml"]
+    with pytest.raises(RoadGenerationError, match="road mixed-00002 is not drivable"):  # the earlier road's error
+        gen.generate_roads(6, 1, tmp_path / "strict", "mixed", strict=True, workers=1)
+    assert (tmp_path / "out" / "mixed-00006.yaml").read_text() == "mine"
+
+
 def test_checks_in_a_pool_give_the_files_of_checking_one_road_after_the_other(tmp_path):
     # road seed 1105 of the mixed profile is one the reference cannot drive
     one = generate_roads(2, 1104, tmp_path / "one", "mixed", workers=1)
