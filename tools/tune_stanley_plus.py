@@ -17,6 +17,7 @@ import argparse
 import json
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict
+from functools import partial
 from pathlib import Path
 
 from hybridtrack.maps.scenario import load_scenario
@@ -29,14 +30,22 @@ GRID = [StanleyPlusParams(delay=d, k_yaw=ky, k=k) for d in (0.0, 0.065, 0.13) fo
         for k in (0.3, 0.5, 0.7)]
 
 
-def job(path: str) -> list[tuple[bool, float | None]]:
+def drives(path: str, make, grid) -> list[tuple[bool, float | None, float | None]]:
+    """(success, RMSE(steer) [deg], RMSE lateral [m]) of ``make(CAR, hdmap, params)`` for each
+    params of ``grid`` on one road, against the reference driver there (noise seed 0)."""
     sc = load_scenario(path)
     ref = simulate(sc, "reference", 0)
     out = []
-    for params in GRID:
-        m = summarize(simulate(sc, StanleyPlusGps(CAR, sc.hdmap, params), 0), ref)
-        out.append((bool(m["success"]), m["rmse_steer_deg"]))
+    for params in grid:
+        m = summarize(simulate(sc, make(CAR, sc.hdmap, params), 0), ref)
+        out.append((bool(m["success"]), m["rmse_steer_deg"], m["rmse_lateral_m"]))
     return out
+
+
+def run_grid(files: list[str], make, grid) -> list[list[tuple[bool, float | None, float | None]]]:
+    """``drives`` on every file, two roads at a time."""
+    with ProcessPoolExecutor(2) as pool:
+        return list(pool.map(partial(drives, make=make, grid=grid), files))
 
 
 def main() -> None:
@@ -46,9 +55,8 @@ def main() -> None:
     ap.add_argument("--json", type=Path)
     args = ap.parse_args()
     files = sorted(str(p) for p in args.roads.glob("*.yaml"))[:: max(1, args.every)]
-    with ProcessPoolExecutor(2) as pool:
-        results = list(pool.map(job, files))
-    common = [r for r in results if all(ok for ok, _ in r)]
+    results = run_grid(files, StanleyPlusGps, GRID)
+    common = [r for r in results if all(ok for ok, _, _ in r)]
     rows = []
     for i, params in enumerate(GRID):
         done = sum(r[i][0] for r in results)

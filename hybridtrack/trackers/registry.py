@@ -55,6 +55,7 @@ BUILTINS = {  # SPEC section 10, in its order
     "hybrid-paper": "hybridtrack.observer.hybrid:make_hybrid_paper",
     "hybrid": "hybridtrack.observer.hybrid:make_hybrid",
     "stanley-plus": "hybridtrack.trackers.stanley_plus:make_stanley_plus",  # beyond the paper (docs/trackers.md)
+    "mpc-gps": "hybridtrack.trackers.mpc:make_mpc_gps",  # beyond the paper: Autoware-style lateral MPC (OSQP)
 }
 _REGISTERED: dict[str, TrackerFactory] = {}
 _plugins: dict | None = None  # name -> entry point, read once
