@@ -8,11 +8,11 @@ The causes (first rule that matches; docs/campaign.md):
 | error | the run crashed (the exception is in the record) |
 | time limit | the run did not finish in the simulator's time limit |
 | safe stop | the degraded state stopped the car: no tracker had a command |
-| GPS tracker on degraded GNSS | a GPS tracker in control, GPS unreliable (Table 2) some time in the 2 s before |
+| GPS tracker on degraded GNSS | one of ``GPS_TRACKERS`` in control, GPS unreliable (Table 2) in the 2 s before |
 | roundabout or intersection | the failure lies on (or within 10 m of) a stretch tagged so |
-| vision path unreliable | pp-vision was in control and at most half of the last 2 s of frames passed equation 7 |
-| pure pursuit in a curve | a Pure pursuit in control, R < 150 m from 30 m before to 10 m after the failure |
-| Stanley at speed | Stanley was in control above 50 km/h |
+| vision path unreliable | one of ``VISION_TRACKERS`` in control, at most half of the last 2 s of frames passed eq. 7 |
+| pure pursuit in a curve | one of ``PURE_PURSUITS`` in control, R < 150 m from 30 m before to 10 m after the failure |
+| Stanley at speed | one of ``STANLEYS`` was in control above 50 km/h |
 | other | none of the above |
 """
 
@@ -33,6 +33,10 @@ WINDOW = 2.0  # [s] the signals are summarised over this long before the failure
 CURVE_RADIUS = 150.0  # [m]
 CURVE_KAPPA = 1e-3  # [1/m] a stretch with |kappa| above this is a curve (R < 1 km)
 STANLEY_FAST = 50.0  # [km/h]
+GPS_TRACKERS = frozenset({"pp-gps", "stanley-gps", "stanley-plus", "mpc-gps", "pp-plus"})  # on the map's path
+VISION_TRACKERS = frozenset({"pp-vision", "pp-plus-vision"})
+PURE_PURSUITS = frozenset({"pp-vision", "pp-gps", "pp-plus", "pp-plus-vision"})
+STANLEYS = frozenset({"stanley-gps", "stanley-plus"})
 CAUSES = ("error", "time limit", "safe stop", "GPS tracker on degraded GNSS", "roundabout or intersection",
           "vision path unreliable", "pure pursuit in a curve", "Stanley at speed", "other")
 
@@ -123,17 +127,17 @@ def classify(rec: dict) -> str:
     road, sig = f.get("road") or {}, f.get("signals_2s") or {}
     who = f.get("in_control", rec["tracker"])
     gps = sig.get("gps_reliable")
-    if who in ("pp-gps", "stanley-gps") and gps is not None and gps < 1.0:
+    if who in GPS_TRACKERS and gps is not None and gps < 1.0:
         return "GPS tracker on degraded GNSS"
     if {"roundabout", "intersection"} & set(road.get("tags_near") or ()):
         return "roundabout or intersection"
     lane = sig.get("lane_reliable")
-    if who == "pp-vision" and lane is not None and lane <= 0.5:
+    if who in VISION_TRACKERS and lane is not None and lane <= 0.5:
         return "vision path unreliable"
     radius = road.get("min_radius_m")
-    if who in ("pp-vision", "pp-gps") and radius is not None and radius < CURVE_RADIUS:
+    if who in PURE_PURSUITS and radius is not None and radius < CURVE_RADIUS:
         return "pure pursuit in a curve"
-    if who == "stanley-gps" and (f.get("speed_kmh") or 0.0) > STANLEY_FAST:
+    if who in STANLEYS and (f.get("speed_kmh") or 0.0) > STANLEY_FAST:
         return "Stanley at speed"
     return "other"
 

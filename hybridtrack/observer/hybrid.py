@@ -36,6 +36,7 @@ from hybridtrack.observer.preview import TRACKERS, PreviewParams, cached_preview
 from hybridtrack.observer.reliability import gps_reliable, lane_reliable
 from hybridtrack.trackers.base import Observation, SteeringCommand, require_map
 from hybridtrack.trackers.localization import DeadReckoning, DeadReckoningParams, gnss_pose
+from hybridtrack.trackers.pp_plus import PurePursuitPlusGps, PurePursuitPlusVision
 from hybridtrack.trackers.pure_pursuit import PP_VISION, PurePursuitGps, PurePursuitVision
 from hybridtrack.trackers.stanley import StanleyGps
 from hybridtrack.trackers.stanley_plus import StanleyPlusGps
@@ -57,6 +58,7 @@ class HybridParams:
     foresee: bool = False  # hand over before the chosen tracker is predicted to leave its lane (preview.py)
     room_min: float = 0.1  # [m] a tracker predicted to keep less room than this ahead is about to fail
     stanley: str = "stanley-gps"  # the tracker in Table 3's Stanley row: stanley-gps (the paper's) or stanley-plus
+    pure_pursuit: str = "pp"  # Table 3's Pure pursuit rows: "pp" (the paper's pp-vision, pp-gps) or "pp-plus"
     fix_check: bool = False  # with dead reckoning: a fix far from the pose it expects is not reliable (faults)
     minimal_risk_stop: bool = False  # with nothing to trust: stop steering on the dead-reckoned pose (faults)
     course_aiding: bool = False  # with dead reckoning: learn the IMU's yaw bias from the RTK track (faults)
@@ -83,6 +85,16 @@ def stanley_for(name: str, vehicle: VehicleParams, hdmap: HDMap):
     if name == "stanley-gps":
         return StanleyGps(vehicle, hdmap)
     raise HybridtrackError(f"HybridParams.stanley must be stanley-gps or stanley-plus, got {name!r}")
+
+
+def pure_pursuits_for(name: str, vehicle: VehicleParams, hdmap: HDMap) -> tuple:
+    """The trackers that fill Table 3's two Pure pursuit rows (vision, GPS): the paper's ``pp-vision``
+    and ``pp-gps`` ("pp"), or ``pp-plus-vision`` and ``pp-plus`` ("pp-plus", docs/trackers.md)."""
+    if name == "pp-plus":
+        return PurePursuitPlusVision(vehicle), PurePursuitPlusGps(vehicle, hdmap)
+    if name == "pp":
+        return PurePursuitVision(vehicle, PP_VISION), PurePursuitGps(vehicle, hdmap)
+    raise HybridtrackError(f"HybridParams.pure_pursuit must be pp or pp-plus, got {name!r}")
 
 
 def select(gps_ok: bool, complex_road: bool, lanes_ok: bool) -> str:
@@ -205,9 +217,10 @@ class Hybrid:
         self.name = name or ("hybrid-paper" if params == PAPER else "hybrid")
         self.rate_hz = params.rate_hz
         self.hdmap = hdmap = require_map(hdmap, self.name)
-        self.trackers = {
-            "pp-vision": PurePursuitVision(vehicle, PP_VISION),
-            "pp-gps": PurePursuitGps(vehicle, hdmap),
+        vision, gps = pure_pursuits_for(params.pure_pursuit, vehicle, hdmap)
+        self.trackers = {  # keyed by the roles of Table 3
+            "pp-vision": vision,
+            "pp-gps": gps,
             "stanley-gps": stanley_for(params.stanley, vehicle, hdmap),  # the role of Table 3's Stanley row
         }
         self.dr = None
@@ -219,7 +232,8 @@ class Hybrid:
             for name in ("pp-gps", "stanley-gps"):
                 self.trackers[name].client.pose_source = self.dr.pose
         self._footprint = np.array(vehicle.footprint())
-        self.preview = cached_preview(hdmap, vehicle, PreviewParams(stanley=params.stanley)) if params.foresee else None
+        ahead = PreviewParams(stanley=params.stanley, pure_pursuit=params.pure_pursuit)
+        self.preview = cached_preview(hdmap, vehicle, ahead) if params.foresee else None
         self.reset()
 
     def reset(self, steer: float = 0.0) -> None:

@@ -27,6 +27,7 @@ import numpy as np
 from hybridtrack.errors import HybridtrackError
 from hybridtrack.maps.hdmap import MARKING_CODES, HDMap
 from hybridtrack.trackers.localization import N_WAYPOINTS
+from hybridtrack.trackers.pp_plus import LOOKAHEAD_GPS, LOOKAHEAD_VISION, Lookahead, _turn_distance
 from hybridtrack.trackers.pure_pursuit import PP_GPS, PP_VISION, PurePursuit
 from hybridtrack.trackers.stanley import STANLEY, Stanley
 from hybridtrack.trackers.stanley_plus import StanleyPlusGps
@@ -61,6 +62,7 @@ class PreviewParams:
     straight_radius: float = 300.0  # [m] ... measured where the road is straighter than this
     lane_slack: float = 0.3  # [m] how far past the ego lane's lines a forecast may go (see _lane_limits)
     stanley: str = "stanley-gps"  # the tracker in Table 3's Stanley row (HybridParams.stanley)
+    pure_pursuit: str = "pp"  # the trackers in its Pure pursuit rows (HybridParams.pure_pursuit)
 
 
 class Preview:
@@ -166,6 +168,9 @@ class Preview:
             params = PP_VISION if name == "pp-vision" else PP_GPS
             pp = PurePursuit(veh, params)
             rate = params.rate_hz
+        look = None  # pp-plus's look-ahead rule, with its state
+        if p.pure_pursuit == "pp-plus" and name in ("pp-vision", "pp-gps"):
+            look = Lookahead(LOOKAHEAD_VISION if name == "pp-vision" else LOOKAHEAD_GPS)
         left, right = self._limits
         model = VehicleModel(veh, "dynamic")
         actuator = SteeringActuator(veh, p.dt)
@@ -187,6 +192,8 @@ class Preview:
                 stanley.reset(d)
             else:
                 pp.reset(d)
+                if look is not None:
+                    look.reset()
             actuator.reset(d)
             return model.initial(float(r.x[i]), float(r.y[i]), float(r.yaw[i]), v, d)
 
@@ -229,7 +236,10 @@ class Preview:
                             state = anchor(i, v)
                             cmd = state[Idx.steer]
                         else:
-                            cmd = pp.steer_window(path, 0, len(path), 0.0, 0.0, 0.0, v)
+                            ld = None if look is None else look(
+                                v, _turn_distance(path, 0, len(path), 0.0, 0.0, look.p.arc_max, look.p.ld_max),
+                                float(path[-1, 0]), 1.0 / rate)  # the ideal path ends where the lines are seen
+                            cmd = pp.steer_window(path, 0, len(path), 0.0, 0.0, 0.0, v, 0.0, ld)
                     else:  # the pose as the car computes it: the fix of one GNSS period ago carried on
                         fx, fy = fixes[0] if fixes else (x + c * lever, y + sn * lever)
                         yaw_m = yaw + noise.normal(0.0, p.yaw_sigma)
@@ -239,7 +249,10 @@ class Preview:
                         gs = hd.project(gx, gy, s).s
                         rows, lo = hd.waypoints(gs, N_WAYPOINTS)
                         if name == "pp-gps":
-                            cmd = pp.steer_window(rows, lo, lo + N_WAYPOINTS, gx, gy, yaw_m, v, 1.0)
+                            ld = None if look is None else look(
+                                v, _turn_distance(rows, lo, lo + N_WAYPOINTS, gx, gy, look.p.arc_max,
+                                                  look.p.ld_max), math.inf, 1.0 / rate)
+                            cmd = pp.steer_window(rows, lo, lo + N_WAYPOINTS, gx, gy, yaw_m, v, 1.0, ld)
                         elif plus:  # with the IMU's yaw rate and its gyro noise
                             r_m = st.yaw_rate + noise.normal(0.0, p.yaw_rate_sigma)
                             cmd = stanley.steer_window(rows, lo, lo + N_WAYPOINTS, gx, gy, yaw_m, v, r_m, gs)

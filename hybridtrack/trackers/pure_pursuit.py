@@ -117,19 +117,21 @@ class PurePursuit:
         return SteeringCommand(steer, self.name)
 
     def steer_window(self, rows: np.ndarray, lo: int, hi: int, x: float, y: float, yaw: float, v: float,
-                     spacing: float = 0.0) -> float:
+                     spacing: float = 0.0, ld: float | None = None) -> float:
         """One cycle on rows[lo:hi] of a path already checked (the HD map's waypoints, the lane
         pipeline's 31 points), for a rear axle at (x, y, yaw), without checks: the fast path.
-        ``spacing`` [m]: the points' spacing from the rear axle on, if known (0: unknown)."""
-        return self._cycle(rows, lo, hi, v, math.cos(yaw), math.sin(yaw), x, y, spacing)
+        ``spacing`` [m]: the points' spacing from the rear axle on, if known (0: unknown); ``ld``
+        [m]: the look-ahead (None: the paper's ld(v))."""
+        return self._cycle(rows, lo, hi, v, math.cos(yaw), math.sin(yaw), x, y, spacing, None, ld)
 
     def _cycle(self, rows, lo: int, hi: int, v: float, c: float, s: float, ox: float, oy: float,
-               spacing: float, dt: float | None = None) -> float:
+               spacing: float, dt: float | None = None, ld: float | None = None) -> float:
         """One cycle on the checked path rows[lo:hi], read from (ox, oy) and rotated by the yaw
         (c = cos, s = sin); positional, as it runs every cycle. ``spacing`` [m]: the points'
         spacing along the path from the rear axle on, if known (the target search then starts
-        near ld)."""
-        ld = lookahead_distance(v if v > 0.0 else 0.0)  # (conditionals: min / max calls cost here)
+        near ld). ``ld`` [m]: the look-ahead (None: the paper's ld(v))."""
+        if ld is None:
+            ld = lookahead_distance(v if v > 0.0 else 0.0)  # (conditionals: min / max calls cost here)
         start = int(ld / spacing) - 3 if spacing else 0
         tx, ty = _target(rows, lo, hi, ld, c, s, ox, oy, start)  # geometry.target_point's scan
         if tx <= 0.0:
@@ -177,7 +179,14 @@ class PurePursuitVision(PurePursuit):
         path = lanes.path  # the lane pipeline's 31 points at increasing x (checked cheaply: any source may send it)
         if path.ndim != 2 or len(path) < 2 or path.shape[1] != 2 or not np.isfinite(path).all():
             raise PathError(f"the vision path must be (N >= 2, 2) finite points, got shape {path.shape}")
-        return SteeringCommand(self._cycle(path, 0, len(path), obs.speed, 1.0, 0.0, moved, 0.0, 0.0), self.name)
+        ld = self._lookahead(obs, path, 0, len(path), moved, 0.0)
+        return SteeringCommand(self._cycle(path, 0, len(path), obs.speed, 1.0, 0.0, moved, 0.0, 0.0, None, ld),
+                               self.name)
+
+    def _lookahead(self, obs: Observation, rows, lo: int, hi: int, ox: float, oy: float) -> float | None:
+        """The look-ahead of this cycle [m] on the path rows[lo:hi] read from (ox, oy); None: the
+        paper's ld(v) (``pp-plus`` adapts it)."""
+        return None
 
 
 class PurePursuitGps(MapFollower, PurePursuit):
@@ -204,9 +213,14 @@ class PurePursuitGps(MapFollower, PurePursuit):
     def command(self, obs: Observation) -> SteeringCommand:
         pose, rows, lo = self.client.locate(obs)
         # the map path moved into the vehicle frame with the GNSS position and IMU yaw, point by point
-        yaw = pose.yaw
-        steer = self._cycle(rows, lo, lo + N_WAYPOINTS, pose.v, math.cos(yaw), math.sin(yaw), pose.x, pose.y, 1.0)
+        yaw, hi = pose.yaw, lo + N_WAYPOINTS
+        ld = self._lookahead(pose, rows, lo, hi, pose.x, pose.y)
+        steer = self._cycle(rows, lo, hi, pose.v, math.cos(yaw), math.sin(yaw), pose.x, pose.y, 1.0, None, ld)
         return SteeringCommand(steer, self.name)
+
+    def _lookahead(self, pose, rows, lo: int, hi: int, ox: float, oy: float) -> float | None:
+        """As ``PurePursuitVision._lookahead``, with the pose (x, y, yaw, v) located on the map."""
+        return None
 
 
 def make_pp_vision(vehicle: VehicleParams, hdmap: HDMap | None = None, params: PurePursuitParams | None = None

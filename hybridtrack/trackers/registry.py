@@ -55,6 +55,8 @@ BUILTINS = {  # SPEC section 10, in its order
     "hybrid-paper": "hybridtrack.observer.hybrid:make_hybrid_paper",
     "hybrid": "hybridtrack.observer.hybrid:make_hybrid",
     "stanley-plus": "hybridtrack.trackers.stanley_plus:make_stanley_plus",  # beyond the paper (docs/trackers.md)
+    "pp-plus": "hybridtrack.trackers.pp_plus:make_pp_plus",  # beyond the paper: adapted look-ahead, GPS path
+    "pp-plus-vision": "hybridtrack.trackers.pp_plus:make_pp_plus_vision",  # the same on the vision path
     "mpc-gps": "hybridtrack.trackers.mpc:make_mpc_gps",  # beyond the paper: Autoware-style lateral MPC (OSQP)
 }
 _REGISTERED: dict[str, TrackerFactory] = {}

@@ -270,7 +270,7 @@ def _observation(data, t: float, hd) -> Observation:
 
 @SLOW
 @given(data=st.data(), name=st.sampled_from(["pp-vision", "pp-gps", "stanley-gps", "hybrid-paper", "hybrid",
-                                             "stanley-plus", "mpc-gps"]))
+                                             "stanley-plus", "pp-plus", "pp-plus-vision", "mpc-gps"]))
 def test_every_tracker_and_the_observer_on_random_observation_sequences(data, name):
     hd = load_scenario(data.draw(st.sampled_from(["straight", "roundabout"]))).hdmap
     trk = make_tracker(name, CAR, hd)

@@ -29,8 +29,9 @@ class _Fixed:
 
 
 def test_every_builtin_is_made_from_a_vehicle_and_a_map():
-    assert tracker_names()[:8] == list(BUILTINS) == ["reference", "pp-vision", "pp-gps", "stanley-gps",
-                                                    "hybrid-paper", "hybrid", "stanley-plus", "mpc-gps"]
+    assert tracker_names()[:10] == list(BUILTINS) == ["reference", "pp-vision", "pp-gps", "stanley-gps",
+                                                     "hybrid-paper", "hybrid", "stanley-plus", "pp-plus",
+                                                     "pp-plus-vision", "mpc-gps"]
     for name in BUILTINS:
         t = make_tracker(name, CAR, HD)
         assert t.name == name and t.rate_hz > 0
