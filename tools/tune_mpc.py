@@ -14,12 +14,10 @@ completes of all, too); the built-in scenes are not used (docs/trackers.md repor
 
 from __future__ import annotations
 
-import argparse
 import json
 from dataclasses import asdict
-from pathlib import Path
 
-from tune_stanley_plus import run_grid
+from tune_stanley_plus import run_grid, tuning_args
 
 from hybridtrack.trackers.mpc import MpcGps, MpcParams
 from hybridtrack.trackers.stanley import StanleyGps
@@ -33,12 +31,7 @@ def make(vehicle, hdmap, params):
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("roads", type=Path)
-    ap.add_argument("--every", type=int, default=1)
-    ap.add_argument("--json", type=Path)
-    args = ap.parse_args()
-    files = sorted(str(p) for p in args.roads.glob("*.yaml"))[:: max(1, args.every)]
+    args, files = tuning_args(__doc__)
     results = run_grid(files, make, [None, *GRID])  # [0]: stanley-gps
     theirs = [r for r in results if r[0][0]]  # the drives stanley-gps completes
     rows = []

@@ -14,13 +14,11 @@ scenes are not used: they are what the result is reported on (docs/trackers.md).
 
 from __future__ import annotations
 
-import argparse
 import json
 from dataclasses import asdict
 from functools import partial
-from pathlib import Path
 
-from tune_stanley_plus import run_grid
+from tune_stanley_plus import run_grid, tuning_args
 
 from hybridtrack.trackers.pp_plus import LookaheadParams, PurePursuitPlusGps, PurePursuitPlusVision
 from hybridtrack.trackers.pure_pursuit import PurePursuitGps, PurePursuitVision
@@ -40,13 +38,7 @@ def make(vehicle, hdmap, look, variant: str):
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("roads", type=Path)
-    ap.add_argument("variant", choices=["gps", "vision"])
-    ap.add_argument("--every", type=int, default=1)
-    ap.add_argument("--json", type=Path)
-    args = ap.parse_args()
-    files = sorted(str(p) for p in args.roads.glob("*.yaml"))[:: max(1, args.every)]
+    args, files = tuning_args(__doc__, ["gps", "vision"])
     grid = GRIDS[args.variant]
     results = run_grid(files, partial(make, variant=args.variant), [None, *grid])  # [0]: the paper's tracker
     common = [r for r in results if all(ok for ok, _, _ in r)]

@@ -48,13 +48,21 @@ def run_grid(files: list[str], make, grid) -> list[list[tuple[bool, float | None
         return list(pool.map(partial(drives, make=make, grid=grid), files))
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def tuning_args(doc: str, variants: list[str] | None = None) -> tuple[argparse.Namespace, list[str]]:
+    """The tuning tools' command line (TUNING_ROADS [VARIANT] [--every K] [--json PATH]) and the
+    road files it names, every K-th in name order."""
+    ap = argparse.ArgumentParser(description=doc.splitlines()[0])
     ap.add_argument("roads", type=Path)
+    if variants:
+        ap.add_argument("variant", choices=variants)
     ap.add_argument("--every", type=int, default=1)
     ap.add_argument("--json", type=Path)
     args = ap.parse_args()
-    files = sorted(str(p) for p in args.roads.glob("*.yaml"))[:: max(1, args.every)]
+    return args, sorted(str(p) for p in args.roads.glob("*.yaml"))[:: max(1, args.every)]
+
+
+def main() -> None:
+    args, files = tuning_args(__doc__)
     results = run_grid(files, StanleyPlusGps, GRID)
     common = [r for r in results if all(ok for ok, _, _ in r)]
     rows = []

@@ -108,3 +108,25 @@ def test_pp_plus_on_the_map_shortens_its_lookahead_before_a_tight_curve_and_hold
     far = [ld for s, ld in seen if s is not None and 20.0 < s < 60.0]  # the curve is out of reach
     near = [ld for s, ld in seen if s is not None and 99.0 < s < 101.0]  # at the curve's entry
     assert max(near) < min(far) - 2.0
+
+
+def test_hybrid_takes_them_into_its_pure_pursuit_rows_when_asked():
+    from dataclasses import replace
+
+    from hybridtrack.errors import HybridtrackError
+    from hybridtrack.observer.hybrid import IMPROVED, Hybrid
+    from hybridtrack.trackers.pp_plus import PurePursuitPlusGps
+
+    sc = build_scenario({"name": "line", "origin": {"lat": 35.7, "lon": 128.45, "heading_deg": 0},
+                         "lanes": {"width": 3.5, "same_direction": 1, "opposing": 1, "ego": 1},
+                         "road": [{"type": "straight", "length": 120}], "speed": [{"from": 0, "kmh": 30}]})
+    assert IMPROVED.pure_pursuit == "pp"
+    paper = Hybrid(CAR, sc.hdmap, IMPROVED)
+    plus = Hybrid(CAR, sc.hdmap, replace(IMPROVED, pure_pursuit="pp-plus"))
+    assert type(paper.trackers["pp-vision"]).__name__ == "PurePursuitVision"
+    assert isinstance(plus.trackers["pp-vision"], PurePursuitPlusVision)
+    assert isinstance(plus.trackers["pp-gps"], PurePursuitPlusGps)
+    assert plus.preview is not paper.preview  # its foresight rolls out the new look-ahead
+    assert simulate(sc, plus, 0).success
+    with pytest.raises(HybridtrackError, match="pp or pp-plus"):
+        Hybrid(CAR, sc.hdmap, replace(IMPROVED, pure_pursuit="pp-fancy"))
