@@ -57,8 +57,8 @@ def median_us(tracker, obs) -> float:
 def main() -> None:
     sc = load_scenario(sys.argv[1] if len(sys.argv) > 1 else "slight_curve")
     obs = observations(sc, "hybrid")  # has camera, GNSS and IMU data in every cycle
-    for name in ("pp-vision", "pp-gps", "stanley-gps", "stanley-plus", "mpc-gps"):
-        print(f"{name:12s} {median_us(make_tracker(name, CAR, sc.hdmap), obs):6.1f} us (median per command)")
+    for name in ("pp-vision", "pp-gps", "stanley-gps", "stanley-plus", "pp-plus-vision", "pp-plus", "mpc-gps"):
+        print(f"{name:14s} {median_us(make_tracker(name, CAR, sc.hdmap), obs):6.1f} us (median per command)")
     hybrid = make_tracker("hybrid", CAR, sc.hdmap)
     inside = [0.0]
     for trk in hybrid.trackers.values():

@@ -23,9 +23,10 @@ its reference, lateral jerk), with a weight ``terminal`` times larger on the las
 
 subject to |u_k| <= delta_max and |u_k - u_k-1| <= delta_rate_max h (u_-1: the command sent last
 cycle, whoever sent it). The states are condensed out, leaving a dense QP in N inputs, solved by
-OSQP, warm-started from the previous plan shifted by one cycle. Where OSQP does not solve it (any
-status but solved, or its time limit), the command is the previous plan shifted to now, or before
-there is one the feedforward delta_ref, with the reason in the command's ``reason``. A map path
+OSQP, warm-started from the previous plan shifted by one step. Where OSQP does not solve it (any
+status but solved, or its time limit), the command is the previous plan shifted to now, or, before
+there is one or once it has run out (one horizon after it was made), the feedforward delta_ref,
+with the reason in the command's ``reason``; the next solve starts cold. A map path
 shorter than the horizon keeps its last curvature beyond its end.
 """
 
@@ -38,8 +39,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from hybridtrack.errors import HybridtrackError, MapError
+from hybridtrack.errors import HybridtrackError, MapError, ObservationError
 from hybridtrack.jit import jit
+from hybridtrack.maps.geometry import SAMPLE_SPACING
 from hybridtrack.trackers.base import Observation, SteeringCommand, require_map
 from hybridtrack.trackers.localization import LocalizationParams, MapFollower
 from hybridtrack.units import wrap_angle
@@ -150,14 +152,18 @@ class MpcGps(MapFollower):
         if not (p.horizon >= 2 and p.step > 0.0 and p.rate_hz > 0.0):
             raise HybridtrackError(f"{self.name}: horizon must be at least 2 steps and step, rate_hz positive, "
                                    f"got {p.horizon}, {p.step}, {p.rate_hz}")
+        for what, value in (("max_steer_rate", vehicle.max_steer_rate), ("steer_lag", vehicle.steer_lag),
+                            ("steer_dead_time", vehicle.steer_dead_time)):
+            if not (math.isfinite(value) and value >= 0.0) or (what == "max_steer_rate" and value == 0.0):
+                raise HybridtrackError(f"{self.name}: the vehicle's {what} must be a finite time or rate "
+                                       f"(max_steer_rate above 0), got {value}")  # OSQP would keep stale data
         self._follow(hdmap, vehicle, localization)
         self.vehicle, self.hdmap, self.rate_hz = vehicle, hdmap, p.rate_hz
         n = p.horizon
         self._tau = max(vehicle.steer_lag, 1e-3)
         self._P = np.zeros((n, n))
         self._q = np.zeros(n)
-        self._rows, self._cols = np.nonzero(np.triu(np.ones((n, n))).T)  # column-major upper triangle
-        self._rows, self._cols = self._cols, self._rows
+        self._cols, self._rows = np.tril_indices(n)  # P's upper triangle in column-major (CSC) order
         diff = sp.eye(n, format="csc") - sp.eye(n, k=-1, format="csc")
         self._A = sp.vstack([sp.eye(n, format="csc"), diff], format="csc")
         self._lim = np.full(n, vehicle.max_steer)
@@ -185,7 +191,14 @@ class MpcGps(MapFollower):
         self._t: float | None = None
         self._plan: np.ndarray | None = None
         self._plan_t = 0.0
+        self._cold()
         self.client.reset(station)
+
+    def _cold(self) -> None:
+        """The next solve starts from zero (OSQP keeps its duals between solves: after a failure
+        they may be far off, or not finite)."""
+        n = self.p.horizon
+        self._solver.warm_start(x=np.zeros(n), y=np.zeros(2 * n))
 
     def _wheel(self, t0: float, t1: float, delta: float) -> float:
         """The road-wheel angle at t1 from ``delta`` at t0, through the dead time, lag and rate limit,
@@ -214,8 +227,11 @@ class MpcGps(MapFollower):
         if not math.isfinite(u_prev):
             u_prev = self._delta
         t = float(obs.t)
+        if not (math.isfinite(t) and math.isfinite(pose.x) and math.isfinite(pose.y) and math.isfinite(pose.yaw)
+                and math.isfinite(pose.v)):
+            raise ObservationError(f"{self.name}: time and pose must be finite, got t={t}, pose={tuple(pose)}")
         if self._t is not None and t < self._t:  # time went back (a new log, a user's loop restarted)
-            self._t, self._sent = None, []
+            self._t, self._sent, self._plan = None, [], None
         if self._t is not None:
             self._sent.append((self._t, u_prev))  # what was sent last cycle, whoever sent it
             self._delta = self._wheel(self._t, t, self._delta)
@@ -240,7 +256,7 @@ class MpcGps(MapFollower):
             x0 = Phi @ x0 + B * self._applied(t, td, u_prev) + drift(v, np.array([k0]), slip, td)[0]
         n, h = p.horizon, p.step
         stations = s + v * (td + h * np.arange(1, n + 1))
-        kappa = r.kappa[np.minimum(np.rint(stations / 0.1).astype(np.int64), len(r.kappa) - 1)]
+        kappa = r.kappa[np.minimum(np.rint(stations / SAMPLE_SPACING).astype(np.int64), len(r.kappa) - 1)]
         Phi, B = discretise(v, b, self._tau, h)
         w = drift(v, kappa, slip, h)
         wy = np.full(n, p.q_y)
@@ -263,11 +279,13 @@ class MpcGps(MapFollower):
         if status == "solved" and plan is not None and np.all(np.isfinite(plan)):
             self._plan, self._plan_t = np.clip(plan, -veh.max_steer, veh.max_steer), t
             return SteeringCommand(float(self._plan[0]), self.name)
-        if self._plan is not None:  # the previous plan, shifted to now
-            k = min(int((t - self._plan_t) / h + 0.5), n - 1)
+        self._cold()
+        k = int((t - self._plan_t) / h + 1e-9)
+        if self._plan is not None and k < n:  # the previous plan, shifted to now
             return SteeringCommand(float(self._plan[k]), self.name, f"osqp {status}: the previous plan, {k} steps on")
         ff = min(max(float(d_ref[0]), -veh.max_steer), veh.max_steer)
-        return SteeringCommand(ff, self.name, f"osqp {status}: no plan yet, the curvature's feedforward")
+        why = "no plan yet" if self._plan is None else "the last plan has run out"
+        return SteeringCommand(ff, self.name, f"osqp {status}: {why}, the curvature's feedforward")
 
 
 def make_mpc_gps(vehicle: VehicleParams, hdmap: HDMap, params: MpcParams | None = None,

@@ -10,9 +10,10 @@ compensation, ``pure_pursuit.py``).
   from the path's direction at the car: a look-ahead tracker starts to turn when its target
   enters a curve, ld before the car does, and cuts in by about ld^2 kappa / 2 where the
   curvature changes (clothoids, S-bends, a curve's entry); bounding the turn within ld bounds that;
-- reach - margin (vision only): the lane fits are extrapolated beyond the farthest pixel they saw
-  (``LaneFit.span``), and in a tight curve the lane leaves the top view sideways long before the
-  paper's ld: a target there is a guess.
+- reach - margin (vision only): the vision path ends at the farthest point of the ego lane's lines
+  seen (``LaneFit.span``), and in a tight curve the lane leaves the top view sideways long before
+  the paper's ld: without the bound the target would sit on the path's last point, or the fits'
+  extrapolation.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+from hybridtrack.errors import ObservationError
 from hybridtrack.jit import jit
 from hybridtrack.trackers.base import Observation
 from hybridtrack.trackers.geometry import lookahead_distance
@@ -62,6 +64,8 @@ class Lookahead:
 
     def __call__(self, v: float, d_turn: float, reach: float, dt: float) -> float:
         target = lookahead(v, d_turn, reach, self.p)
+        if not math.isfinite(target):
+            raise ObservationError(f"no finite look-ahead for speed {v}, turn distance {d_turn}, reach {reach}")
         rate, ld = self.p.ld_rate, self.ld
         if ld is None or rate is None:
             self.ld = target
@@ -92,15 +96,6 @@ def lookahead(v: float, d_turn: float, reach: float, p: LookaheadParams) -> floa
     return max(ld, p.ld_min)
 
 
-def visible_reach(lanes) -> float:
-    """[m] the farthest x any present lane's pixels reached (``LaneFit.span``); 0 without one."""
-    reach = 0.0
-    for lane in lanes.lanes:
-        if lane.present and lane.span is not None and lane.span[1] > reach:
-            reach = float(lane.span[1])
-    return reach
-
-
 class PurePursuitPlusVision(PurePursuitVision):
     """``pp-plus-vision``: ``pp-vision`` (its filter, checks and path) with the adapted look-ahead."""
 
@@ -123,7 +118,8 @@ class PurePursuitPlusVision(PurePursuitVision):
     def _lookahead(self, obs: Observation, rows, lo: int, hi: int, ox: float, oy: float) -> float:
         p = self.look.p
         d_turn = _turn_distance(rows, lo, hi, ox, oy, p.arc_max, p.ld_max)
-        return self.look(obs.speed, d_turn, visible_reach(obs.lanes) - ox, 1.0 / self.rate_hz)
+        # the vision path ends at the farthest point of the ego lane's lines seen (LanePipeline.path)
+        return self.look(obs.speed, d_turn, float(rows[hi - 1, 0]) - ox, 1.0 / self.rate_hz)
 
 
 class PurePursuitPlusGps(PurePursuitGps):

@@ -1,6 +1,7 @@
 """mpc-gps: its model against the matrix exponential, its plan on constructed poses, the closed
 loop, the solver's failures falling back with the reason, and bad input refused."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -74,6 +75,10 @@ def test_a_solver_failure_falls_back_with_its_reason(road):
     trk._solver.update_settings(max_iter=1)
     later = trk.command(_obs(1.25, 8.0, good.steer))
     assert "previous plan, 2 steps on" in later.reason and later.steer == pytest.approx(trk._plan[2])
+    gone = trk.command(_obs(1.05 + 2.6, 8.0, later.steer))  # more than the 2.5 s horizon later
+    assert "run out" in gone.reason and gone.steer == 0.0
+    trk._solver.update_settings(max_iter=200)
+    assert trk.command(_obs(3.7, 8.0, gone.steer)).reason == ""  # started cold: solved again
 
 
 def test_mpc_closes_the_loop_tighter_and_smoother_than_stanley_gps():
@@ -106,3 +111,8 @@ def test_bad_input_is_refused_by_name(road):
     trk = make_tracker("mpc-gps", CAR, hd)
     with pytest.raises(ObservationError):
         trk.command(Observation(t=0.0, speed=math.nan))
+    bad = _mpc(road, 0.0, 0.0, yaw=math.nan)  # a pose from a user's own source, not finite
+    with pytest.raises(ObservationError, match="finite"):
+        bad.command(_obs(1.0, 8.0))
+    with pytest.raises(HybridtrackError, match="max_steer_rate"):
+        MpcGps(dataclasses.replace(CAR, max_steer_rate=0.0), hd)

@@ -62,6 +62,8 @@ def test_the_lookahead_moves_at_most_ld_rate():
     assert look(10.0, 9.0, math.inf, 0.05) == pytest.approx(13.0)
     look.reset()
     assert look(10.0, 9.0, math.inf, 0.05) == pytest.approx(9.0)
+    with pytest.raises(ObservationError):
+        look(math.nan, 9.0, math.inf, 0.05)
 
 
 def _lanes(path, reach, stamp=0.0):
@@ -71,12 +73,13 @@ def _lanes(path, reach, stamp=0.0):
 
 
 def test_on_the_vision_path_the_target_stays_where_the_lanes_were_seen():
-    path = np.column_stack([np.linspace(3.0, 30.0, 31), np.full(31, 0.5)])
     trk = PurePursuitPlusVision(CAR, look=LookaheadParams(t_la=1.6))
-    trk.command(Observation(t=0.0, speed=10.0, lanes=_lanes(path, 30.0)))
+    far = np.column_stack([np.linspace(3.0, 30.0, 31), np.full(31, 0.5)])  # the path ends where the lines do
+    trk.command(Observation(t=0.0, speed=10.0, lanes=_lanes(far, 30.0)))
     assert trk.ld == pytest.approx(4.0 + 1.6 * 10.0)
     trk.reset()
-    trk.command(Observation(t=0.0, speed=10.0, lanes=_lanes(path, 9.0)))
+    near = np.column_stack([np.linspace(3.0, 9.0, 31), np.full(31, 0.5)])
+    trk.command(Observation(t=0.0, speed=10.0, lanes=_lanes(near, 9.0)))
     assert trk.ld == pytest.approx(8.0)
     paper = make_tracker("pp-vision", CAR, None)
     plus = make_tracker("pp-plus-vision", CAR, None)
