@@ -64,7 +64,8 @@ class MpcParams:
     terminal: float = 5.0  # [-] the last step's state weights times this
     min_speed: float = 1.0  # [m/s] the model's speed floor (at a standstill steering moves nothing)
     max_iter: int = 200  # OSQP's iteration limit
-    time_limit: float = 0.005  # [s] OSQP's time limit (then the previous plan)
+    time_limit: float = 0.0  # [s] OSQP's wall-clock limit (then the previous plan); 0: none, as in simulation,
+    # where a run must repeat exactly: a solve preempted by the scheduler on a loaded machine would hit it
     eps: float = 1e-5  # OSQP's absolute and relative tolerance
 
 
@@ -172,7 +173,7 @@ class MpcGps(MapFollower):
         P0 = sp.csc_matrix((np.ones(len(self._rows)), (self._rows, self._cols)), shape=(n, n))
         self._solver.setup(P0, np.zeros(n), self._A, *self._bounds(0.0), verbose=False, warm_starting=True,
                            polishing=False, max_iter=p.max_iter, eps_abs=p.eps, eps_rel=p.eps,
-                           time_limit=p.time_limit, check_termination=5)
+                           time_limit=p.time_limit if p.time_limit > 0.0 else 1e10, check_termination=5)
         self.last_solve: tuple[str, float, int] = ("", 0.0, 0)  # OSQP's status, run time [s] and iterations
         self.reset()
 
