@@ -143,6 +143,10 @@ class HDMap:
     def index(self, s: float) -> int:
         return min(max(round(s / SAMPLE_SPACING), 0), len(self.route.s) - 1)
 
+    def indices(self, s: np.ndarray) -> np.ndarray:
+        """``index`` of every station of an array (the same rounding: half to even)."""
+        return np.clip(np.rint(np.asarray(s) / SAMPLE_SPACING), 0, len(self.route.s) - 1).astype(np.int64)
+
     def pose_at(self, s: float, lateral: float = 0.0) -> tuple[float, float, float]:
         """(x, y, yaw) of the point ``lateral`` metres left of the route at station ``s`` (the
         route sample nearest to it), with the route's yaw there."""

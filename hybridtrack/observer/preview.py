@@ -27,7 +27,7 @@ import numpy as np
 from hybridtrack.errors import HybridtrackError
 from hybridtrack.maps.hdmap import MARKING_CODES, HDMap
 from hybridtrack.trackers.localization import N_WAYPOINTS
-from hybridtrack.trackers.pp_plus import LOOKAHEAD_GPS, LOOKAHEAD_VISION, Lookahead, _turn_distance
+from hybridtrack.trackers.pp_plus import LOOKAHEAD_GPS, LOOKAHEAD_VISION, Lookahead
 from hybridtrack.trackers.pure_pursuit import PP_GPS, PP_VISION, PurePursuit
 from hybridtrack.trackers.stanley import STANLEY, Stanley
 from hybridtrack.trackers.stanley_plus import StanleyPlusGps
@@ -236,9 +236,9 @@ class Preview:
                             state = anchor(i, v)
                             cmd = state[Idx.steer]
                         else:
-                            ld = None if look is None else look(
-                                v, _turn_distance(path, 0, len(path), 0.0, 0.0, look.p.arc_max, look.p.ld_max),
-                                float(path[-1, 0]), 1.0 / rate)  # the ideal path ends where the lines are seen
+                            # (the ideal path ends where the lines are seen)
+                            ld = None if look is None else look.along(path, 0, len(path), 0.0, 0.0, v,
+                                                                      float(path[-1, 0]), 1.0 / rate)
                             cmd = pp.steer_window(path, 0, len(path), 0.0, 0.0, 0.0, v, 0.0, ld)
                     else:  # the pose as the car computes it: the fix of one GNSS period ago carried on
                         fx, fy = fixes[0] if fixes else (x + c * lever, y + sn * lever)
@@ -249,9 +249,8 @@ class Preview:
                         gs = hd.project(gx, gy, s).s
                         rows, lo = hd.waypoints(gs, N_WAYPOINTS)
                         if name == "pp-gps":
-                            ld = None if look is None else look(
-                                v, _turn_distance(rows, lo, lo + N_WAYPOINTS, gx, gy, look.p.arc_max,
-                                                  look.p.ld_max), math.inf, 1.0 / rate)
+                            ld = None if look is None else look.along(rows, lo, lo + N_WAYPOINTS, gx, gy, v,
+                                                                      math.inf, 1.0 / rate)
                             cmd = pp.steer_window(rows, lo, lo + N_WAYPOINTS, gx, gy, yaw_m, v, 1.0, ld)
                         elif plus:  # with the IMU's yaw rate and its gyro noise
                             r_m = st.yaw_rate + noise.normal(0.0, p.yaw_rate_sigma)

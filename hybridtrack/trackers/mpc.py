@@ -41,7 +41,6 @@ import numpy as np
 
 from hybridtrack.errors import HybridtrackError, MapError, ObservationError
 from hybridtrack.jit import jit
-from hybridtrack.maps.geometry import SAMPLE_SPACING
 from hybridtrack.trackers.base import Observation, SteeringCommand, require_map
 from hybridtrack.trackers.localization import LocalizationParams, MapFollower
 from hybridtrack.units import wrap_angle
@@ -166,22 +165,22 @@ class MpcGps(MapFollower):
         self._q = np.zeros(n)
         self._cols, self._rows = np.tril_indices(n)  # P's upper triangle in column-major (CSC) order
         diff = sp.eye(n, format="csc") - sp.eye(n, k=-1, format="csc")
-        self._A = sp.vstack([sp.eye(n, format="csc"), diff], format="csc")
-        self._lim = np.full(n, vehicle.max_steer)
-        self._dmax = vehicle.max_steer_rate * p.step
+        A = sp.vstack([sp.eye(n, format="csc"), diff], format="csc")  # the angles, then their steps
+        dmax = vehicle.max_steer_rate * p.step
+        self._hi = np.concatenate([np.full(n, vehicle.max_steer), np.full(n, dmax)])  # row n: u_0 itself
         self._solver = osqp.OSQP()
         P0 = sp.csc_matrix((np.ones(len(self._rows)), (self._rows, self._cols)), shape=(n, n))
-        self._solver.setup(P0, np.zeros(n), self._A, *self._bounds(0.0), verbose=False, warm_starting=True,
+        self._solver.setup(P0, np.zeros(n), A, *self._bounds(0.0), verbose=False, warm_starting=True,
                            polishing=False, max_iter=p.max_iter, eps_abs=p.eps, eps_rel=p.eps,
                            time_limit=p.time_limit if p.time_limit > 0.0 else 1e10, check_termination=5)
         self.last_solve: tuple[str, float, int] = ("", 0.0, 0)  # OSQP's status, run time [s] and iterations
         self.reset()
 
     def _bounds(self, u_prev: float) -> tuple[np.ndarray, np.ndarray]:
+        """(l, u) of the constraints: the angle limits, the first step from the command sent last."""
         n = self.p.horizon
-        d = np.full(n, self._dmax)
-        lo = np.concatenate([-self._lim, -d])
-        hi = np.concatenate([self._lim, d])
+        hi = self._hi.copy()
+        lo = -hi
         lo[n] += u_prev
         hi[n] += u_prev
         return lo, hi
@@ -257,7 +256,7 @@ class MpcGps(MapFollower):
             x0 = Phi @ x0 + B * self._applied(t, td, u_prev) + drift(v, np.array([k0]), slip, td)[0]
         n, h = p.horizon, p.step
         stations = s + v * (td + h * np.arange(1, n + 1))
-        kappa = r.kappa[np.minimum(np.rint(stations / SAMPLE_SPACING).astype(np.int64), len(r.kappa) - 1)]
+        kappa = r.kappa[hd.indices(stations)]
         Phi, B = discretise(v, b, self._tau, h)
         w = drift(v, kappa, slip, h)
         wy = np.full(n, p.q_y)

@@ -45,7 +45,6 @@ class LookaheadParams:
     ld_rate: float | None = None  # [m/s] the look-ahead moves at most this fast (None: at once)
 
 
-LOOKAHEAD = LookaheadParams()
 # the defaults of pp-plus-vision and pp-plus (tools/tune_pp_plus.py on the tuning roads, docs/trackers.md)
 LOOKAHEAD_VISION = LookaheadParams(t_la=1.6, arc_max=0.35, ld_min=8.0, ld_rate=5.0)
 LOOKAHEAD_GPS = LookaheadParams(t_la=1.6, arc_max=0.6)
@@ -74,6 +73,10 @@ class Lookahead:
             self.ld = ld + (step if target - ld > step else -step if target - ld < -step else target - ld)
         return self.ld
 
+    def along(self, rows, lo: int, hi: int, ox: float, oy: float, v: float, reach: float, dt: float) -> float:
+        """This cycle's look-ahead on the path rows[lo:hi] read from (ox, oy) (``reach``: see above)."""
+        return self(v, _turn_distance(rows, lo, hi, ox, oy, self.p.arc_max, self.p.ld_max), reach, dt)
+
 
 @jit
 def _turn_distance(rows, lo, hi, ox, oy, arc_max, cap):
@@ -96,7 +99,23 @@ def lookahead(v: float, d_turn: float, reach: float, p: LookaheadParams) -> floa
     return max(ld, p.ld_min)
 
 
-class PurePursuitPlusVision(PurePursuitVision):
+class _Adapted:
+    """What both pp-plus trackers add to their paper tracker: the look-ahead rule and its state.
+    Mixed in before it."""
+
+    look: Lookahead
+
+    @property
+    def ld(self) -> float | None:
+        """[m] the look-ahead of the last command."""
+        return self.look.ld
+
+    def reset(self, steer: float = 0.0, *args, **kwargs) -> None:  # (the GPS tracker's also takes a station)
+        super().reset(steer, *args, **kwargs)
+        self.look.reset()
+
+
+class PurePursuitPlusVision(_Adapted, PurePursuitVision):
     """``pp-plus-vision``: ``pp-vision`` (its filter, checks and path) with the adapted look-ahead."""
 
     name = "pp-plus-vision"
@@ -106,23 +125,12 @@ class PurePursuitPlusVision(PurePursuitVision):
         self.look = Lookahead(look if look is not None else LOOKAHEAD_VISION)
         super().__init__(vehicle, params if params is not None else PP_VISION)
 
-    @property
-    def ld(self) -> float | None:
-        """[m] the look-ahead of the last command."""
-        return self.look.ld
-
-    def reset(self, steer: float = 0.0) -> None:
-        super().reset(steer)
-        self.look.reset()
-
     def _lookahead(self, obs: Observation, rows, lo: int, hi: int, ox: float, oy: float) -> float:
-        p = self.look.p
-        d_turn = _turn_distance(rows, lo, hi, ox, oy, p.arc_max, p.ld_max)
         # the vision path ends at the farthest point of the ego lane's lines seen (LanePipeline.path)
-        return self.look(obs.speed, d_turn, float(rows[hi - 1, 0]) - ox, 1.0 / self.rate_hz)
+        return self.look.along(rows, lo, hi, ox, oy, obs.speed, float(rows[hi - 1, 0]) - ox, 1.0 / self.rate_hz)
 
 
-class PurePursuitPlusGps(PurePursuitGps):
+class PurePursuitPlusGps(_Adapted, PurePursuitGps):
     """``pp-plus``: ``pp-gps`` (its filter, on the HD map's 30 waypoints) with the adapted
     look-ahead; the map is known beyond any view, so no reach bound."""
 
@@ -133,19 +141,8 @@ class PurePursuitPlusGps(PurePursuitGps):
         self.look = Lookahead(look if look is not None else LOOKAHEAD_GPS)
         super().__init__(vehicle, hdmap, params, localization)
 
-    @property
-    def ld(self) -> float | None:
-        """[m] the look-ahead of the last command."""
-        return self.look.ld
-
-    def reset(self, steer: float = 0.0, station: float | None = None) -> None:
-        super().reset(steer, station)
-        self.look.reset()
-
     def _lookahead(self, pose, rows, lo: int, hi: int, ox: float, oy: float) -> float:
-        p = self.look.p
-        d_turn = _turn_distance(rows, lo, hi, ox, oy, p.arc_max, p.ld_max)
-        return self.look(pose.v, d_turn, math.inf, 1.0 / self.rate_hz)
+        return self.look.along(rows, lo, hi, ox, oy, pose.v, math.inf, 1.0 / self.rate_hz)
 
 
 def make_pp_plus_vision(vehicle: VehicleParams, hdmap: HDMap | None = None, params: PurePursuitParams | None = None,

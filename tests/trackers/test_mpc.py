@@ -9,7 +9,6 @@ import pytest
 from scipy.linalg import expm
 
 from hybridtrack.errors import HybridtrackError, MapError, ObservationError
-from hybridtrack.maps.scenario import build_scenario
 from hybridtrack.metrics import summarize
 from hybridtrack.sensors.imu import ImuSample
 from hybridtrack.sim import simulate
@@ -17,13 +16,12 @@ from hybridtrack.trackers import Observation, make_tracker
 from hybridtrack.trackers.localization import Pose
 from hybridtrack.trackers.mpc import MpcGps, MpcParams, discretise
 from hybridtrack.vehicle import IONIQ_ELECTRIC_2020 as CAR
+from tests.trackers import roads
 
 
 @pytest.fixture(scope="module")
 def road():
-    return build_scenario({"name": "line", "origin": {"lat": 35.7, "lon": 128.45, "heading_deg": 0},
-                           "lanes": {"width": 3.5, "same_direction": 1, "opposing": 1, "ego": 1},
-                           "road": [{"type": "straight", "length": 200}], "speed": [{"from": 0, "kmh": 30}]})
+    return roads.road("line", [{"type": "straight", "length": 200}])
 
 
 def test_the_discrete_model_is_the_matrix_exponential_of_the_continuous_one():
@@ -82,11 +80,7 @@ def test_a_solver_failure_falls_back_with_its_reason(road):
 
 
 def test_mpc_closes_the_loop_tighter_and_smoother_than_stanley_gps():
-    sc = build_scenario({"name": "bend", "origin": {"lat": 35.7, "lon": 128.45, "heading_deg": 0},
-                         "lanes": {"width": 3.5, "same_direction": 1, "opposing": 1, "ego": 1},
-                         "road": [{"type": "straight", "length": 40},
-                                  {"type": "arc", "radius": 60, "angle_deg": 90, "turn": "left"},
-                                  {"type": "straight", "length": 60}], "speed": [{"from": 0, "kmh": 30}]})
+    sc = roads.bend("bend", 60, 90, before=40)
     ref = simulate(sc, "reference", 0)
     mpc = summarize(simulate(sc, "mpc-gps", 0), ref)
     stanley = summarize(simulate(sc, "stanley-gps", 0), ref)

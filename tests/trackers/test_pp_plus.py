@@ -8,12 +8,10 @@ import pytest
 
 from hybridtrack.errors import ObservationError, PathError
 from hybridtrack.lanes.pipeline import LaneFit, LaneResult
-from hybridtrack.maps.scenario import build_scenario
 from hybridtrack.sim import simulate
 from hybridtrack.trackers import Observation, make_tracker
 from hybridtrack.trackers.geometry import lookahead_distance
 from hybridtrack.trackers.pp_plus import (
-    LOOKAHEAD,
     Lookahead,
     LookaheadParams,
     PurePursuitPlusVision,
@@ -21,6 +19,7 @@ from hybridtrack.trackers.pp_plus import (
     lookahead,
 )
 from hybridtrack.vehicle import IONIQ_ELECTRIC_2020 as CAR
+from tests.trackers import roads
 
 
 def _bend(turn_at: float, angle: float) -> np.ndarray:
@@ -44,8 +43,9 @@ def test_the_turn_distance_is_where_the_path_has_turned_more_than_arc_max(fn):
 
 
 def test_the_lookahead_grows_with_speed_and_keeps_within_each_bound():
-    for v in (0.0, 5.0, 20.0):  # the default: the paper's ld(v) where no bound binds
-        assert lookahead(v, 99.0, math.inf, LOOKAHEAD) == pytest.approx(min(lookahead_distance(v), LOOKAHEAD.ld_max))
+    paper = LookaheadParams()  # t_la None: the paper's ld(v) where no bound binds
+    for v in (0.0, 5.0, 20.0):
+        assert lookahead(v, 99.0, math.inf, paper) == pytest.approx(min(lookahead_distance(v), paper.ld_max))
     p = LookaheadParams(t_la=1.2)
     assert lookahead(0.0, 99.0, math.inf, p) == max(p.ld0, p.ld_min)
     assert lookahead(5.0, 99.0, math.inf, p) < lookahead(10.0, 99.0, math.inf, p)
@@ -91,11 +91,7 @@ def test_on_the_vision_path_the_target_stays_where_the_lanes_were_seen():
 
 
 def test_pp_plus_on_the_map_shortens_its_lookahead_before_a_tight_curve_and_holds_it():
-    sc = build_scenario({"name": "hook", "origin": {"lat": 35.7, "lon": 128.45, "heading_deg": 0},
-                         "lanes": {"width": 3.5, "same_direction": 1, "opposing": 1, "ego": 1},
-                         "road": [{"type": "straight", "length": 100},
-                                  {"type": "arc", "radius": 20, "angle_deg": 90, "turn": "left"},
-                                  {"type": "straight", "length": 60}], "speed": [{"from": 0, "kmh": 20}]})
+    sc = roads.bend("hook", 20, 90, before=100, kmh=20)
     trk = make_tracker("pp-plus", CAR, sc.hdmap, look=LookaheadParams(t_la=1.2, arc_max=0.35))
     seen = []
     inner = trk._lookahead
@@ -120,9 +116,7 @@ def test_hybrid_takes_them_into_its_pure_pursuit_rows_when_asked():
     from hybridtrack.observer.hybrid import IMPROVED, Hybrid
     from hybridtrack.trackers.pp_plus import PurePursuitPlusGps
 
-    sc = build_scenario({"name": "line", "origin": {"lat": 35.7, "lon": 128.45, "heading_deg": 0},
-                         "lanes": {"width": 3.5, "same_direction": 1, "opposing": 1, "ego": 1},
-                         "road": [{"type": "straight", "length": 120}], "speed": [{"from": 0, "kmh": 30}]})
+    sc = roads.road("line", [{"type": "straight", "length": 120}])
     assert IMPROVED.pure_pursuit == "pp"
     paper = Hybrid(CAR, sc.hdmap, IMPROVED)
     plus = Hybrid(CAR, sc.hdmap, replace(IMPROVED, pure_pursuit="pp-plus"))

@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 
 from hybridtrack.errors import HybridtrackError, ObservationError
-from hybridtrack.maps.scenario import build_scenario
 from hybridtrack.metrics import summarize
 from hybridtrack.observer.hybrid import IMPROVED, PAPER, Hybrid, stanley_for
 from hybridtrack.sim import simulate
 from hybridtrack.trackers import Observation, make_tracker
 from hybridtrack.trackers.stanley_plus import StanleyPlusGps, StanleyPlusParams
 from hybridtrack.vehicle import IONIQ_ELECTRIC_2020 as CAR
+from tests.trackers import roads
 
 RADIUS = 40.0
 
@@ -20,12 +20,7 @@ RADIUS = 40.0
 @pytest.fixture(scope="module")
 def circle():
     """A straight run-in, then a left arc of 40 m radius (constant curvature)."""
-    return build_scenario({"name": "circle", "origin": {"lat": 35.7, "lon": 128.45, "heading_deg": 0},
-                           "lanes": {"width": 3.5, "same_direction": 1, "opposing": 1, "ego": 1},
-                           "road": [{"type": "straight", "length": 60},
-                                    {"type": "arc", "radius": RADIUS, "angle_deg": 170, "turn": "left"},
-                                    {"type": "straight", "length": 60}],
-                           "speed": [{"from": 0, "kmh": 30}]})
+    return roads.bend("circle", RADIUS, 170, before=60)
 
 
 def _on_circle(hd, s: float):
