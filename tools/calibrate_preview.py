@@ -30,6 +30,8 @@ from hybridtrack.roads import generate_roads
 from hybridtrack.vehicle.params import IONIQ_ELECTRIC_2020
 
 SINGLES = ("pp-vision", "pp-gps", "stanley-gps")
+# the forecast's role of each tracker calibrated (stanley-plus fills Stanley's row in ``hybrid``) and its params
+ROLES = {"pp-vision": "pp-vision", "pp-gps": "pp-gps", "stanley-gps": "stanley-gps", "stanley-plus": "stanley-gps"}
 
 
 def inputs_reliable(rec: dict) -> bool:
@@ -47,7 +49,8 @@ def confusion(runs: list[dict], tracker: str, params: PreviewParams, threshold: 
         if rec["tracker"] != tracker or rec.get("error") or not inputs_reliable(rec):
             continue
         sc = load_scenario(rec["file"])
-        room = Preview(sc.hdmap, IONIQ_ELECTRIC_2020, params, trackers=(tracker,)).room[tracker]
+        role = ROLES[tracker]
+        room = Preview(sc.hdmap, IONIQ_ELECTRIC_2020, params, trackers=(role,)).room[role]
         bad = np.flatnonzero(np.isfinite(room) & (room < threshold))  # -inf: no vision path, not geometry
         first = float(bad[0]) * params.grid if len(bad) else None
         if not rec["success"]:
@@ -73,12 +76,13 @@ def main() -> None:
             raise SystemExit("tune on road seeds below 1000 only (SPEC section 12)")
         tmp = tempfile.mkdtemp(prefix="calibrate-")
         files = generate_roads(args.generate, args.seed, tmp, args.profile).written
-        runs = run_campaign(files, ["reference", *SINGLES])["runs"]
-    base = PreviewParams()
+        runs = run_campaign(files, ["reference", *ROLES])["runs"]
     print("| tracker | factor | TP | FN | FP | TN |\n|---|---|---|---|---|---|")
-    for tracker in SINGLES:
+    for tracker in ROLES:
+        base = PreviewParams(stanley=tracker) if tracker == "stanley-plus" else PreviewParams()
         for f in args.factors if tracker != "pp-vision" else [None]:
-            params = base if f is None else replace(base, oscillation_pp_gps=f, oscillation_stanley=f)
+            params = base if f is None else replace(base, oscillation_pp_gps=f, oscillation_stanley=f,
+                                                    oscillation_stanley_plus=f)
             c = confusion(runs, tracker, params)
             print(f"| {tracker} | {'-' if f is None else f} | {c['TP']} | {c['FN']} | {c['FP']} | {c['TN']} |")
 

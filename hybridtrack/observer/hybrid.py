@@ -59,6 +59,8 @@ class HybridParams:
     room_min: float = 0.1  # [m] a tracker predicted to keep less room than this ahead is about to fail
     stanley: str = "stanley-gps"  # the tracker in Table 3's Stanley row: stanley-gps (the paper's) or stanley-plus
     pure_pursuit: str = "pp"  # Table 3's Pure pursuit rows: "pp" (the paper's pp-vision, pp-gps) or "pp-plus"
+    gps_row: str = "pp-gps"  # who steers in Table 3's pp-gps row (GPS 1, map 0, lane 0): "pp-gps" or "stanley-gps"
+    # (the tracker in Stanley's row; then the GPS Pure pursuit only makes the minimal-risk stop)
     fix_check: bool = False  # with dead reckoning: a fix far from the pose it expects is not reliable (faults)
     minimal_risk_stop: bool = False  # with nothing to trust: stop steering on the dead-reckoned pose (faults)
     course_aiding: bool = False  # with dead reckoning: learn the IMU's yaw bias from the RTK track (faults)
@@ -73,7 +75,7 @@ PAPER = HybridParams()
 IMPROVED = HybridParams(dwell=0.3, blend_time=0.1, bumpless=True, lane_debounce=0.1, anticipate=0.5, vision_gate=True,
                         map_agreement=0.5, dead_reckoning=True, foresee=True, room_min=0.1, stanley="stanley-plus",
                         fix_check=True, minimal_risk_stop=True, course_aiding=True, yaw_check=True,
-                        drift_aiding=True, dr_agreement=True, edge_stop=0.15)
+                        drift_aiding=True, dr_agreement=True, edge_stop=0.15, gps_row="stanley-gps")
 EDGE_HOLD = 1.0  # [s] the edge stop brakes this long after the footprint was last near a limit
 AGREEMENT_AT = 10.0  # [m] ahead of the rear axle, where the vision path and the map path are compared
 
@@ -107,11 +109,12 @@ def select(gps_ok: bool, complex_road: bool, lanes_ok: bool) -> str:
 
 
 def choose(gps_ok: bool, dr_ok: bool, complex_road: bool, lanes_ok: bool, preview=None, station: float | None = None,
-           speed: float = 0.0, room_min: float = 0.1) -> tuple[str, str]:
+           speed: float = 0.0, room_min: float = 0.1, gps_row: str = "pp-gps") -> tuple[str, str]:
     """The tracker to hand control to, and why.
 
-    Table 3 (:func:`select`); a trusted dead-reckoned pose (``dr_ok``) stands in for GPS where
-    pp-vision has no reliable path; and with a ``preview`` (the foresight, read at ``station``),
+    Table 3 (:func:`select`), with ``gps_row`` (pp-gps or stanley-gps) in its pp-gps row; a trusted
+    dead-reckoned pose (``dr_ok``) stands in for GPS where pp-vision has no reliable path; and with
+    a ``preview`` (the foresight, read at ``station``),
     a tracker predicted to leave its lane within the road covered in the preview's horizon at
     ``speed`` gives way to the usable one predicted to keep its room (more than ``room_min``)
     longest.
@@ -122,11 +125,15 @@ def choose(gps_ok: bool, dr_ok: bool, complex_road: bool, lanes_ok: bool, previe
     ('pp-gps', 'gps=1 map=0 lane=0')
     >>> choose(False, True, False, False)[0]  # no GNSS, no vision path: dead reckoning stands in
     'pp-gps'
+    >>> choose(True, False, False, False, gps_row="stanley-gps")[0]
+    'stanley-gps'
     """
     why = f"gps={int(gps_ok)} map={int(complex_road)} lane={int(lanes_ok)}"
     wanted = select(gps_ok, complex_road, lanes_ok)
     if dr_ok and not lanes_ok:
         wanted, why = select(True, complex_road, False), why + " dead-reckoning"
+    if wanted == "pp-gps" and gps_row != "pp-gps":
+        wanted = gps_row
     pv = preview
     if pv is None or station is None:
         return wanted, why
@@ -136,7 +143,8 @@ def choose(gps_ok: bool, dr_ok: bool, complex_road: bool, lanes_ok: bool, previe
     mine = pv.fail_distance(wanted, s, room_min)
     if mine >= horizon:
         return wanted, why
-    usable = [n for n in TRACKERS if (lanes_ok if n == "pp-vision" else gps_ok or dr_ok)]
+    gps_trackers = (gps_row, "stanley-gps") if gps_ok or dr_ok else ()
+    usable = [n for n in TRACKERS if (lanes_ok if n == "pp-vision" else n in gps_trackers)]
     best = max(usable, key=lambda n: (pv.fail_distance(n, s, room_min), pv.room_ahead(n, s)), default=wanted)
     theirs = pv.fail_distance(best, s, room_min)
     if theirs > mine:
@@ -217,6 +225,8 @@ class Hybrid:
         self.name = name or ("hybrid-paper" if params == PAPER else "hybrid")
         self.rate_hz = params.rate_hz
         self.hdmap = hdmap = require_map(hdmap, self.name)
+        if params.gps_row not in ("pp-gps", "stanley-gps"):
+            raise HybridtrackError(f"HybridParams.gps_row must be pp-gps or stanley-gps, got {params.gps_row!r}")
         vision, gps = pure_pursuits_for(params.pure_pursuit, vehicle, hdmap)
         self.trackers = {  # keyed by the roles of Table 3
             "pp-vision": vision,
@@ -312,7 +322,7 @@ class Hybrid:
         lanes_ok = self._lanes_ok(obs, eq7)
         complex_road = self._road_is_complex()
         wanted, why = choose(gps_ok, dr_ok, complex_road, lanes_ok, self.preview, self.station, obs.speed,
-                             self.p.room_min)
+                             self.p.room_min, self.p.gps_row)
         self.signals = (gps_ok, complex_road, lanes_ok)  # the three signals of Table 3, this cycle
         if wanted != self.active and self.active is not None and obs.t - self._since < self.p.dwell:
             held = self._last.get(self.active)

@@ -58,7 +58,8 @@ class PreviewParams:
     seed: int = 0  # of the rollout's sensor noise (a forecast is repeatable)
     speed_band: float = 10.0  # [km/h] a GPS tracker's oscillation is taken per band of speed, times
     oscillation_pp_gps: float = 1.5  # this for pp-gps and
-    oscillation_stanley: float = 3.0  # this for Stanley (both calibrated on the tuning roads, docs/observer.md)
+    oscillation_stanley: float = 3.0  # for stanley-gps and
+    oscillation_stanley_plus: float = 1.0  # for stanley-plus (all calibrated on the tuning roads: docs/observer.md)
     straight_radius: float = 300.0  # [m] ... measured where the road is straighter than this
     lane_slack: float = 0.3  # [m] how far past the ego lane's lines a forecast may go (see _lane_limits)
     stanley: str = "stanley-gps"  # the tracker in Table 3's Stanley row (HybridParams.stanley)
@@ -291,7 +292,10 @@ class Preview:
                 amplitude[m] = lateral[m & straight].max()
         left, right = (np.asarray(a)[idx] for a in self._limits)
         centred = np.minimum(left, right) - self.vehicle.width / 2.0
-        factor = p.oscillation_stanley if name == "stanley-gps" else p.oscillation_pp_gps
+        if name == "pp-gps":
+            factor = p.oscillation_pp_gps
+        else:
+            factor = p.oscillation_stanley_plus if p.stanley == "stanley-plus" else p.oscillation_stanley
         return centred - factor * amplitude
 
     def _min_ahead(self, room: np.ndarray) -> np.ndarray:

@@ -12,6 +12,8 @@ from collections import deque
 from dataclasses import dataclass
 from typing import NamedTuple
 
+import numpy as np
+
 from hybridtrack.errors import ObservationError
 from hybridtrack.geo import fix_to_utm
 from hybridtrack.trackers.base import Observation
@@ -145,7 +147,10 @@ class DeadReckoningParams:
     fix_sigma: float = 0.02  # [m] RTK fixed (SPEC section 3: 1 cm + 1 ppm CEP)
     vision_sigma: float = 0.08  # [m] lateral offset of the vehicle in its lane from the vision path
     vision_gate: float = 3.0  # [sigma] a vision offset further from the pose than this is not believed
-    vision_min_radius: float = 60.0  # [m] in tighter curves the fits' offset at the car (extrapolated) is not used
+    vision_min_radius: float = 60.0  # [m] with a tighter curve in view the fits' offset at the car is not used ...
+    vision_reach: float = 30.0  # [m] ... from the car to the top view's far edge (29.9 m)
+    vision_near: float = 8.0  # [m] a lane line's fit is used only if it starts this close (nearest ground: 5.4 m)
+    vision_width_tol: float = 0.3  # [m] two lines this far from the map's lane width apart are not both the ego lane's
     max_sigma: float = 0.3  # [m] beyond this uncertainty across the road ahead the pose is not trusted
     max_time: float = 90.0  # [s] since the last reliable fix
     ahead_time: float = 2.5  # [s] the road ahead whose turn makes the error along the road count across it
@@ -294,18 +299,52 @@ class DeadReckoning:
         proj = follow(self.hdmap, self.z[0], self.z[1], self.s)
         self.s = proj.s
         lanes = obs.lanes
-        if (lanes_ok and lanes is not None and lanes.stamp != self._lane_stamp and lanes.offset_at_vehicle is not None
-                and getattr(lanes, "source", "both") == "both"
-                and abs(float(self.hdmap.route.kappa[proj.index])) <= 1.0 / self.p.vision_min_radius):
-            # both lines measured, on a road straight enough that the fits' offset at the car is sound
+        if lanes_ok and lanes is not None and lanes.stamp != self._lane_stamp and self._straight_in_view(proj):
+            offset = self._lane_offset(lanes, float(self.hdmap.lane_width[proj.index]))
+            if offset is None:
+                return
             self._lane_stamp, self._aided_t = lanes.stamp, obs.t
             h = (-math.sin(proj.yaw), math.cos(proj.yaw), 0.0)  # the route's left normal
-            innovation = -lanes.offset_at_vehicle - proj.lateral  # measured minus predicted offset in the lane
+            innovation = offset - proj.lateral  # measured minus predicted offset in the lane
             r = self.p.vision_sigma**2
             P = self.P
             hph = h[0] * (P[0][0] * h[0] + P[0][1] * h[1]) + h[1] * (P[1][0] * h[0] + P[1][1] * h[1])
             if innovation * innovation <= self.p.vision_gate**2 * (hph + r):
                 self._correct(h, innovation, r)
+
+    def _straight_in_view(self, proj) -> bool:
+        """Whether the road from the car to the top view's far edge is straighter than
+        ``vision_min_radius``: the lane fits span that stretch, and a curve in it bends their
+        extrapolation to the car (by tenths of a metre where a tight curve begins 20 m ahead)."""
+        hd = self.hdmap
+        kappa = hd.route.kappa[proj.index:hd.index(proj.s + self.p.vision_reach) + 1]
+        return len(kappa) > 0 and float(np.abs(kappa).max()) <= 1.0 / self.p.vision_min_radius
+
+    def _lane_offset(self, lanes, width: float) -> float | None:
+        """[m] the rear axle's offset from its lane's centre (+ left) measured by the lane fits, or None.
+
+        Only lines the camera saw from near the car (their fit starting within ``vision_near``) count:
+        the offset at the car is an extrapolation of each fit, sound over the few metres to the
+        nearest visible ground, not over the 20 m to a line seen only far ahead (where paint resumes).
+        Each such line gives the offset with the map's lane width; two must agree with that width
+        within ``vision_width_tol``, or one of them is not the ego lane's line and neither is believed.
+        Lane measurements without per-line fits give the path's own offset where both lines made it."""
+        fits = getattr(lanes, "lanes", None)
+        if not fits or len(fits) < 3:
+            ok = getattr(lanes, "source", "both") == "both" and lanes.offset_at_vehicle is not None
+            return -float(lanes.offset_at_vehicle) if ok else None
+        near = [f.y_at(0.0) if f.present and f.span is not None and f.span[0] <= self.p.vision_near else None
+                for f in (fits[1], fits[2])]  # the ego lane's left and right lines
+        left, right = near
+        if left is not None and right is not None:
+            if abs(left - right - width) > self.p.vision_width_tol:
+                return None
+            return -0.5 * (left + right)
+        if left is not None:
+            return -(left - 0.5 * width)
+        if right is not None:
+            return -(right + 0.5 * width)
+        return None
 
     def _weak_fix(self, obs: Observation) -> None:
         """An RTK fixed position unreliable only by its geometry (HDOP at or above ``weak_hdop``: the

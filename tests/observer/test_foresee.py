@@ -154,6 +154,79 @@ def test_vision_corrects_the_lateral_drift_and_an_outlier_is_not_believed(tmp_pa
     assert math.hypot(dr.z[0] - before[0], dr.z[1] - before[1]) < 0.6  # a 1.5 m jump is gated out
 
 
+def _fits(stamp, left=None, right=None):
+    """A lane measurement with per-line fits: (y at the car [m], where the line's fit starts [m]) for the
+    ego lane's left and right lines (None: not seen); its path and offset are the pipeline's midpoint."""
+    from hybridtrack.lanes.pipeline import LaneFit, LaneResult
+
+    def fit(label, line):
+        if line is None:
+            return LaneFit(label=label, present=False)
+        return LaneFit(label=label, present=True, degree=1, coefficients=(line[0], 0.0, 0.0, 0.0),
+                       span=(line[1], 29.9))
+
+    mid = 0.5 * (left[0] + right[0]) if left and right else None
+    return LaneResult(path=np.zeros((31, 2)), lane_reliability=1, offset_at_vehicle=mid, stamp=stamp,
+                      lanes=(fit(1, None), fit(2, left), fit(3, right), fit(4, None)), lane_width=3.5,
+                      source="both" if mid is not None else "right")
+
+
+def _drifted(tmp_path, seconds=10.0, bias_deg=0.3):
+    """A filter that dead-reckoned ``seconds`` at 10 m/s with a biased IMU (it drifted left), the truth
+    at the end, and the pose's error across the road."""
+    dr, x0, y0, yaw = _started(tmp_path)
+    t = 0.0
+    while t < seconds:
+        t += 0.05
+        truth = (x0 + 10 * t * math.cos(yaw), y0 + 10 * t * math.sin(yaw))
+        dr.update(_obs(t, *truth, yaw, 10.0, gnss_ok=False, imu_yaw=yaw + math.radians(bias_deg)), False, False)
+
+    def across():
+        return -(dr.z[0] - truth[0]) * math.sin(yaw) + (dr.z[1] - truth[1]) * math.cos(yaw)
+    return dr, t, truth, yaw, across
+
+
+def test_dead_reckoning_takes_the_lane_offset_only_from_lines_seen_near_the_car(tmp_path):
+    dr, t, truth, yaw, across = _drifted(tmp_path)
+    assert across() > 0.3  # 100 m at 0.3 deg
+    # the left line is seen only from 23 m on (where paint resumes): its fit's value at the car is an
+    # extrapolation over 20 m (here 2 m off), and the pipeline's two-line offset with it is wrong;
+    # the right line, seen from the nearest ground, gives the offset with the map's lane width
+    lanes = _fits(t + 0.05, left=(3.75, 23.0), right=(-1.75, 5.5))
+    dr.update(_obs(t + 0.05, *truth, yaw, 10.0, gnss_ok=False, lanes=lanes), False, True)
+    assert abs(across()) < 0.1
+
+
+def test_two_lines_that_do_not_make_the_maps_lane_width_are_not_believed(tmp_path):
+    dr, t, truth, yaw, across = _drifted(tmp_path)
+    before = across()
+    lanes = _fits(t + 0.05, left=(2.35, 5.5), right=(-1.75, 5.5))  # 4.1 m apart on a 3.5 m lane
+    dr.update(_obs(t + 0.05, *truth, yaw, 10.0, gnss_ok=False, lanes=lanes), False, True)
+    assert abs(across() - before) < 0.01  # only the prediction's 5 mm
+    lanes = _fits(t + 0.1, left=(1.8, 5.5), right=(-1.75, 5.5))  # within 0.3 m: both are the ego lane's
+    dr.update(_obs(t + 0.1, *truth, yaw, 10.0, gnss_ok=False, lanes=lanes), False, True)
+    assert abs(across()) < 0.06
+
+
+def test_a_curve_in_view_keeps_the_lane_offset_out_of_dead_reckoning(tmp_path):
+    sc = _road(tmp_path, "dr-curve", _curve(40.0), 36)  # 80 m straight, then a 40 m radius
+    r = sc.hdmap.route
+    x0, y0, yaw = float(r.x[0]), float(r.y[0]), float(r.yaw[0])
+    moved = {}
+    for s_at in (45.0, 55.0):  # the curve 35 m ahead (out of the top view), then 25 m (in it)
+        dr = DeadReckoning(sc.hdmap, V.gnss_x, sc.utm_zone, V.rear_slip_gain)
+        dr.update(_obs(0.0, x0, y0, yaw, 10.0), True, False)
+        t = 0.0
+        while 10 * t < s_at:
+            t += 0.05
+            dr.update(_obs(t, x0 + 10 * t, y0, yaw, 10.0, gnss_ok=False), False, False)
+        y_before = dr.z[1]
+        lanes = _fits(t + 0.05, (1.95, 5.5), (-1.55, 5.5))  # the lines say: 0.2 m right of the centre
+        dr.update(_obs(t + 0.05, x0 + 10 * (t + 0.05), y0, yaw, 10.0, gnss_ok=False, lanes=lanes), False, True)
+        moved[s_at] = dr.z[1] - y_before
+    assert moved[45.0] < -0.1 and abs(moved[55.0]) < 1e-6
+
+
 # --- the hybrid's choice ---
 
 class _StubPreview:
@@ -198,6 +271,28 @@ def test_dead_reckoning_stands_in_for_gps_where_the_vision_path_is_lost():
     wanted, why = _choose(d, False, True, False, False)
     assert wanted == "pp-gps" and "dead-reckoning" in why
     assert _choose(d, False, True, True, False)[0] == "stanley-gps"  # complex road ahead
+
+
+def test_stanley_can_fill_table_3s_gps_pure_pursuit_row():
+    d = dict.fromkeys(("pp-vision", "pp-gps", "stanley-gps"), math.inf)
+    pv = _StubPreview(d)
+    assert choose(True, False, False, False, pv, 50.0, 10.0, gps_row="stanley-gps")[0] == "stanley-gps"
+    assert choose(False, True, False, False, pv, 50.0, 10.0, gps_row="stanley-gps")[0] == "stanley-gps"
+    assert choose(True, False, False, True, pv, 50.0, 10.0, gps_row="stanley-gps")[0] == "pp-vision"
+    # the foresight does not hand control to the GPS Pure pursuit either
+    d = {"pp-vision": 10.0, "pp-gps": math.inf, "stanley-gps": 12.0}
+    assert _choose(d, True, False, False, True)[0] == "pp-gps"
+    assert choose(True, False, False, True, _StubPreview(d), 50.0, 10.0, gps_row="stanley-gps")[0] == "stanley-gps"
+
+
+def test_an_unknown_gps_row_is_refused(tmp_path):
+    from dataclasses import replace
+
+    from hybridtrack.errors import HybridtrackError
+
+    sc = _straight_map(tmp_path)
+    with pytest.raises(HybridtrackError, match="gps_row must be pp-gps or stanley-gps"):
+        Hybrid(V, sc.hdmap, replace(IMPROVED, gps_row="mpc-gps"))
 
 
 def test_a_bumpless_switch_keeps_a_gps_trackers_map_match_where_the_road_crosses_itself(tmp_path):

@@ -98,12 +98,13 @@ def test_hybrid_debounces_one_unreliable_frame_but_not_a_missing_path_nor_a_star
     frames = ["good"] * 10 + ["outlier"] + ["good"] * 10 + ["outlier"] * 4 + ["good"] * 20 + ["none"]
     who = [c.source for c in _drive(Hybrid(CAR, hd, IMPROVED), frames)]
     assert who[:21] == ["pp-vision"] * 21  # one outlier frame: control stays with the vision path
-    assert who[24] == "pp-gps"  # unreliable for 0.15 s: now it counts (Table 3: GPS and no lanes)
-    assert who[44] == "pp-vision" and who[45] == "pp-gps"  # no path at all: at once (past the dwell time)
+    # unreliable for 0.15 s: now it counts (Table 3: GPS and no lanes; in hybrid stanley-plus fills that row)
+    assert who[24] == "stanley-gps"
+    assert who[44] == "pp-vision" and who[45] == "stanley-gps"  # no path at all: at once (past the dwell time)
     paper = [c.source for c in _drive(Hybrid(CAR, hd, PAPER), frames)]
     assert paper[10] == "pp-gps"  # Table 3 exactly: no debounce
     start = [c.source for c in _drive(Hybrid(CAR, hd, IMPROVED), ["outlier", "outlier"])]
-    assert start == ["pp-gps", "pp-gps"]  # no reliable path seen yet: nothing to debounce towards
+    assert start == ["stanley-gps", "stanley-gps"]  # no reliable path seen yet: nothing to debounce towards
 
 
 def test_hybrid_blends_in_the_tracker_the_map_announces_before_the_switch():
