@@ -238,7 +238,8 @@ class Hybrid:
             drift = params.drift_aiding
             dr_params = DeadReckoningParams(course_aiding=params.course_aiding, yaw_check=params.yaw_check,
                                             slip_noise=drift, vision_walk=drift, weak_fixes=drift)
-            self.dr = DeadReckoning(hdmap, vehicle.gnss_x, hdmap.utm_zone, vehicle.rear_slip_gain, params=dr_params)
+            self.dr = DeadReckoning(hdmap, vehicle.gnss_x, hdmap.utm_zone, vehicle.rear_slip_gain, params=dr_params,
+                                    cg_to_rear=vehicle.cg_to_rear)
             for name in ("pp-gps", "stanley-gps"):
                 self.trackers[name].client.pose_source = self.dr.pose
         self._footprint = np.array(vehicle.footprint())
@@ -377,6 +378,12 @@ class Hybrid:
             return None
         left, right = self.hdmap.corridor_excess(pose.x, pose.y, pose.yaw, self._footprint, s)
         if max(left, right) <= -self.p.edge_stop:
+            return None
+        # where a car on the route itself keeps little room (a narrow lane in a tight turn: the front
+        # corner swings out), nearer than half that room counts, not nearer than edge_stop
+        x, y, yaw = self.hdmap.pose_at(s)
+        on_route = -max(self.hdmap.corridor_excess(x, y, yaw, self._footprint, s))
+        if max(left, right) <= -min(self.p.edge_stop, 0.5 * on_route):
             return None
         return f"{'left' if left > right else 'right'} limit {-max(left, right):.2f} m away"
 

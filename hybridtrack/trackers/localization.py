@@ -17,7 +17,7 @@ import numpy as np
 from hybridtrack.errors import ObservationError
 from hybridtrack.geo import fix_to_utm
 from hybridtrack.trackers.base import Observation
-from hybridtrack.units import wrap_angle
+from hybridtrack.units import G, wrap_angle
 
 N_WAYPOINTS = 30  # the paper's global path: 30 map points, 1 m apart
 RTK_FIXED = 4  # GGA fix quality of an RTK fixed solution (sensors.nmea's, not imported: it loads pynmea2)
@@ -190,8 +190,10 @@ class DeadReckoning:
     fix against it (``plausible``)."""
 
     def __init__(self, hdmap, lever_x: float, utm_zone: int, rear_slip_gain: float = 0.0,
-                 gnss: LocalizationParams | None = None, params: DeadReckoningParams | None = None):
+                 gnss: LocalizationParams | None = None, params: DeadReckoningParams | None = None,
+                 cg_to_rear: float = 0.0):
         self.hdmap = hdmap
+        self.cg_to_rear = cg_to_rear  # [m] the wheel speed is the body's (its centre of gravity's)
         self.lever_x = lever_x
         self.utm_zone = utm_zone
         self.rear_slip_gain = rear_slip_gain  # [rad / (m/s^2)] rear-axle slip angle per lateral acceleration
@@ -268,14 +270,14 @@ class DeadReckoning:
         if fix is not None and self.z is not None and obs.gnss.stamp == self._fix_stamp:
             self._fix, self.last_fix_t, self.source = (obs.t, fix), obs.t, "gnss"
             return  # the same fix as last cycle: the filter waits for the next one (10 Hz)
-        slip = self.rear_slip_gain * obs.speed * imu.yaw_rate  # the rear axle's slip angle, modelled
+        slip = self._slip(obs)
         if self.z is not None:
             self._predict(obs, imu.yaw - slip, slip)
         if fix is not None:
             self._fix, self._fix_stamp = (obs.t, fix), obs.gnss.stamp
             r = self.p.fix_sigma**2
             if self.z is None:
-                self.z, self.t, self._v = [fix.x, fix.y, self.yaw_steps], obs.t, max(obs.speed, 0.0)
+                self.z, self.t, self._v = [fix.x, fix.y, self.yaw_steps], obs.t, self._rear_speed(obs)
                 self.P = [[r, 0.0, 0.0], [0.0, r, 0.0], [0.0, 0.0, self.p.heading_sigma**2]]
             else:
                 if (self.p.course_aiding and self._aided_t > self.last_fix_t
@@ -300,17 +302,32 @@ class DeadReckoning:
         self.s = proj.s
         lanes = obs.lanes
         if lanes_ok and lanes is not None and lanes.stamp != self._lane_stamp and self._straight_in_view(proj):
-            offset = self._lane_offset(lanes, float(self.hdmap.lane_width[proj.index]))
-            if offset is None:
+            measured = self._lane_measurement(obs, lanes, proj)
+            if measured is None:
                 return
+            h, innovation = measured
             self._lane_stamp, self._aided_t = lanes.stamp, obs.t
-            h = (-math.sin(proj.yaw), math.cos(proj.yaw), 0.0)  # the route's left normal
-            innovation = offset - proj.lateral  # measured minus predicted offset in the lane
             r = self.p.vision_sigma**2
             P = self.P
-            hph = h[0] * (P[0][0] * h[0] + P[0][1] * h[1]) + h[1] * (P[1][0] * h[0] + P[1][1] * h[1])
+            hph = sum(h[i] * P[i][j] * h[j] for i in range(3) for j in range(3))
             if innovation * innovation <= self.p.vision_gate**2 * (hph + r):
                 self._correct(h, innovation, r)
+
+    def _rear_speed(self, obs: Observation) -> float:
+        """[m/s] the rear axle's speed: the wheel speed is the body's, and turning at yaw rate r the
+        body's centre moves faster than the rear axle by its lever: v_rear^2 = v^2 - (l_r r)^2 (0.7 %
+        in a 12 m hairpin at 18 km/h, an error along the road that the turn carries across it)."""
+        v = max(obs.speed, 0.0)
+        lever = self.cg_to_rear * obs.imu.yaw_rate
+        return math.sqrt(max(v * v - lever * lever, 0.0))
+
+    def _slip(self, obs: Observation) -> float:
+        """[rad] the rear axle's slip angle, modelled: the gain times the lateral force its tyres carry
+        per mass, the centripetal acceleration v r less the pull of gravity down the road's bank (the
+        map's, where the filter is); on a 4.7 deg bank that is 0.8 m/s^2, a 0.23 deg course error that
+        the filter would otherwise learn as the IMU's bias and carry off the bank."""
+        bank = float(self.hdmap.bank[self.hdmap.index(self.s)]) if self.s is not None else 0.0
+        return self.rear_slip_gain * (obs.speed * obs.imu.yaw_rate - G * math.sin(bank))
 
     def _straight_in_view(self, proj) -> bool:
         """Whether the road from the car to the top view's far edge is straighter than
@@ -320,31 +337,49 @@ class DeadReckoning:
         kappa = hd.route.kappa[proj.index:hd.index(proj.s + self.p.vision_reach) + 1]
         return len(kappa) > 0 and float(np.abs(kappa).max()) <= 1.0 / self.p.vision_min_radius
 
-    def _lane_offset(self, lanes, width: float) -> float | None:
-        """[m] the rear axle's offset from its lane's centre (+ left) measured by the lane fits, or None.
+    def _lane_measurement(self, obs: Observation, lanes, proj) -> tuple[tuple[float, float, float], float] | None:
+        """The lane centre's lateral position in the vehicle frame where the camera saw the ego lane's
+        lines nearest, against where the map puts it seen from the filter's pose: the scalar
+        measurement's h (its gradient in x, y and the IMU bias: a point ahead moves with the heading)
+        and innovation, or None.
 
-        Only lines the camera saw from near the car (their fit starting within ``vision_near``) count:
-        the offset at the car is an extrapolation of each fit, sound over the few metres to the
-        nearest visible ground, not over the 20 m to a line seen only far ahead (where paint resumes).
-        Each such line gives the offset with the map's lane width; two must agree with that width
-        within ``vision_width_tol``, or one of them is not the ego lane's line and neither is believed.
-        Lane measurements without per-line fits give the path's own offset where both lines made it."""
+        It is read inside the lines' fits, at the nearest distance both were seen, not extrapolated to
+        the car: a short straight fit of a line in a curve is off by x^2 / 2R at the car (0.25 m on a
+        165 m radius when the line is seen over 5-13 m), and a line seen only from 20 m on (where paint
+        resumes) would be metres off. So only lines whose fit starts within ``vision_near`` count; each
+        gives the centre with the map's lane width, and two must be that width apart within
+        ``vision_width_tol`` (else one of them is not the ego lane's line, and neither is believed).
+        A lane measurement without per-line fits (a user's own detector) gives the path's offset at
+        the car where both lines made it."""
         fits = getattr(lanes, "lanes", None)
         if not fits or len(fits) < 3:
-            ok = getattr(lanes, "source", "both") == "both" and lanes.offset_at_vehicle is not None
-            return -float(lanes.offset_at_vehicle) if ok else None
-        near = [f.y_at(0.0) if f.present and f.span is not None and f.span[0] <= self.p.vision_near else None
+            if getattr(lanes, "source", "both") != "both" or lanes.offset_at_vehicle is None:
+                return None
+            return (-math.sin(proj.yaw), math.cos(proj.yaw), 0.0), -float(lanes.offset_at_vehicle) - proj.lateral
+        width = float(self.hdmap.lane_width[proj.index])
+        seen = [f if f.present and f.span is not None and f.span[0] <= self.p.vision_near else None
                 for f in (fits[1], fits[2])]  # the ego lane's left and right lines
-        left, right = near
+        starts = [f.span[0] for f in seen if f is not None]
+        if not starts:
+            return None
+        x_seen = max(max(starts), 0.0)
+        left, right = (None if f is None else f.y_at(x_seen) for f in seen)
         if left is not None and right is not None:
             if abs(left - right - width) > self.p.vision_width_tol:
                 return None
-            return -0.5 * (left + right)
-        if left is not None:
-            return -(left - 0.5 * width)
-        if right is not None:
-            return -(right + 0.5 * width)
-        return None
+            measured = 0.5 * (left + right)
+        else:
+            measured = left - 0.5 * width if left is not None else right + 0.5 * width
+        moved = max(obs.speed, 0.0) * max(obs.t - lanes.stamp, 0.0) if lanes.stamp is not None else 0.0
+        x_now = x_seen - moved  # the frame was taken this far back: the point seen is now this far ahead
+        r = self.hdmap.route
+        i = self.hdmap.index(proj.s + x_now)
+        heading = obs.imu.yaw - self.z[2]
+        c, sn = math.cos(heading), math.sin(heading)
+        dx, dy = float(r.x[i]) - self.z[0], float(r.y[i]) - self.z[1]
+        ahead, lateral = c * dx + sn * dy, -sn * dx + c * dy
+        predicted = lateral + (x_now - ahead) * math.tan(wrap_angle(float(r.yaw[i]) - heading))
+        return (sn, -c, ahead), measured - predicted
 
     def _weak_fix(self, obs: Observation) -> None:
         """An RTK fixed position unreliable only by its geometry (HDOP at or above ``weak_hdop``: the
@@ -508,8 +543,9 @@ class DeadReckoning:
         Q: the odometry's error along the course and the slip model's (``slip_error`` of the slip)
         across it, so that a tight curve's slip error is not learned as the IMU's bias."""
         dt = max(obs.t - self.t, 0.0)
-        ds = 0.5 * (max(obs.speed, 0.0) + self._v) * dt
-        self._v = max(obs.speed, 0.0)
+        v = self._rear_speed(obs)
+        ds = 0.5 * (v + self._v) * dt
+        self._v = v
         z, P = self.z, self.P
         yaw = course - 0.5 * obs.imu.yaw_rate * dt - z[2]  # the course halfway through the step
         c, sn = math.cos(yaw), math.sin(yaw)
@@ -566,7 +602,7 @@ class DeadReckoning:
             raise ObservationError("no dead-reckoned pose: no fresh IMU sample")
         dt = max(obs.t - self.t, 0.0)  # carried on to now along the corrected course
         heading = imu.yaw - self.z[2]  # the IMU yaw less its learned bias (what gnss_pose gives)
-        course = heading - self.rear_slip_gain * obs.speed * imu.yaw_rate
+        course = heading - self._slip(obs)
         step = obs.speed * dt
         pose = Pose(self.z[0] + step * math.cos(course), self.z[1] + step * math.sin(course), heading, obs.speed)
         if not (math.isfinite(pose.x) and math.isfinite(pose.y) and math.isfinite(pose.yaw)):

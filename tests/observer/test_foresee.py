@@ -205,7 +205,7 @@ def test_two_lines_that_do_not_make_the_maps_lane_width_are_not_believed(tmp_pat
     assert abs(across() - before) < 0.01  # only the prediction's 5 mm
     lanes = _fits(t + 0.1, left=(1.8, 5.5), right=(-1.75, 5.5))  # within 0.3 m: both are the ego lane's
     dr.update(_obs(t + 0.1, *truth, yaw, 10.0, gnss_ok=False, lanes=lanes), False, True)
-    assert abs(across()) < 0.06
+    assert abs(across()) < 0.1
 
 
 def test_a_curve_in_view_keeps_the_lane_offset_out_of_dead_reckoning(tmp_path):
@@ -225,6 +225,85 @@ def test_a_curve_in_view_keeps_the_lane_offset_out_of_dead_reckoning(tmp_path):
         dr.update(_obs(t + 0.05, x0 + 10 * (t + 0.05), y0, yaw, 10.0, gnss_ok=False, lanes=lanes), False, True)
         moved[s_at] = dr.z[1] - y_before
     assert moved[45.0] < -0.1 and abs(moved[55.0]) < 1e-6
+
+
+def test_dead_reckoning_knows_the_slip_that_the_roads_bank_makes(tmp_path):
+    data = {"name": "banked", "origin": {"lat": 35.70, "lon": 128.45, "heading_deg": 0.0},
+            "lanes": {"width": 3.5, "same_direction": 1, "opposing": 1, "ego": 1},
+            "road": [{"type": "straight", "length": 400}], "speed": [{"from": 0, "kmh": 36}],
+            "bank": [{"from": 0, "to": 400, "deg": -4.65}]}
+    path = tmp_path / "banked.yaml"
+    path.write_text(yaml.safe_dump(data))
+    sc = load_scenario(path)
+    r = sc.hdmap.route
+    x0, y0, yaw = float(r.x[0]), float(r.y[0]), float(r.yaw[0])
+    # on a straight banked road the tyres hold the car against gravity's pull down the bank: the rear
+    # axle's course is its heading less the slip that force makes, so the car points that much uphill
+    slip = V.rear_slip_gain * -9.81 * math.sin(math.radians(-4.65))
+    assert math.degrees(abs(slip)) > 0.2
+    dr = DeadReckoning(sc.hdmap, V.gnss_x, sc.utm_zone, V.rear_slip_gain)
+    dr.update(_obs(0.0, x0, y0, yaw + slip, 10.0), True, False)
+    t = 0.0
+    while t < 10.0:  # 100 m without GNSS
+        t += 0.05
+        dr.update(_obs(t, x0 + 10 * t, y0, yaw + slip, 10.0, gnss_ok=False), False, False)
+    assert abs(dr.z[1] - y0) < 0.05  # along the road: without the bank, 0.4 m off it
+
+
+@pytest.mark.parametrize("lever", [V.cg_to_rear, 0.0])
+def test_dead_reckoning_moves_the_rear_axle_slower_than_the_body_in_a_tight_turn(tmp_path, lever):
+    sc = _road(tmp_path, "hairpin", [{"type": "arc", "radius": 12.5, "angle_deg": 150, "turn": "left"},
+                                     {"type": "straight", "length": 60}], 18)
+    hd = sc.hdmap
+    r = hd.route
+    v_rear = 5.0
+    rate = v_rear / 12.5
+    v_body = math.hypot(v_rear, V.cg_to_rear * rate)  # what the wheel speed says: the body's speed
+    slip = V.rear_slip_gain * v_body * rate  # the IMU yaw is the rear axle's course plus the slip the filter models
+
+    x0, y0, yaw0 = float(r.x[0]), float(r.y[0]), float(r.yaw[0])
+
+    def pose_at(s):  # on the arc, exactly (the route's samples are 0.1 m apart)
+        a = yaw0 + s / 12.5
+        return x0 + 12.5 * (math.sin(a) - math.sin(yaw0)), y0 - 12.5 * (math.cos(a) - math.cos(yaw0)), a
+
+    def obs(t, gnss_ok):
+        x, y, yaw = pose_at(v_rear * t)
+        fix = GnssFix(time_of_day=t, lat=35.7, lon=128.45, quality=4 if gnss_ok else 1, hdop=0.8 if gnss_ok else 5.0,
+                      satellites=12, stamp=t, utm=(x + math.cos(yaw + slip) * V.gnss_x,
+                                                   y + math.sin(yaw + slip) * V.gnss_x))
+        return Observation(t=t, speed=v_body, gnss=fix, imu=ImuSample(stamp=t, yaw=yaw + slip, yaw_rate=rate))
+
+    dr = DeadReckoning(hd, V.gnss_x, sc.utm_zone, V.rear_slip_gain, cg_to_rear=lever)
+    dr.update(obs(0.0, True), True, False)
+    t = 0.0
+    while v_rear * t < 30.0:  # 140 deg round the hairpin without GNSS
+        t += 0.05
+        dr.update(obs(t, False), False, False)
+    x, y, _ = pose_at(v_rear * t)
+    error = math.hypot(dr.z[0] - x, dr.z[1] - y)
+    if lever:
+        assert error < 0.02
+    else:  # taking the body's speed for the rear axle's: 0.7 % too fast, carried across by the turn
+        assert error > 0.1
+
+
+def test_the_edge_stop_allows_for_the_room_a_car_on_the_route_itself_keeps(tmp_path):
+    from hybridtrack.trackers.localization import Pose
+
+    road = [{"type": "straight", "length": 30}, {"type": "arc", "radius": 15.0, "angle_deg": 150, "turn": "left"},
+            {"type": "straight", "length": 40}]
+    sc = _road(tmp_path, "narrow-hairpin", road, 18, width=2.8)
+    hybrid = Hybrid(V, sc.hdmap, IMPROVED)
+    s = 30.0 + 15.0 * math.radians(75)  # halfway round
+    hybrid.trackers["pp-gps"].reset(0.0, s)  # matched there
+    x, y, yaw = sc.hdmap.pose_at(s)
+    footprint = np.array(V.footprint())
+    on_route = -max(sc.hdmap.corridor_excess(x, y, yaw, footprint, s))
+    assert 0.0 < on_route < IMPROVED.edge_stop  # a narrow lane in a tight turn: the front corner swings out
+    assert hybrid._near_edge(None, Pose(x, y, yaw, 5.0), False) is None  # on the route: no stop
+    x, y, _ = sc.hdmap.pose_at(s, lateral=-0.7 * on_route)  # towards the outer (right) limit
+    assert "right limit" in hybrid._near_edge(None, Pose(x, y, yaw, 5.0), False)
 
 
 # --- the hybrid's choice ---
