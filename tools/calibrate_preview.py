@@ -1,7 +1,7 @@
 """Calibrate the observer's forecast (hybridtrack/observer/preview.py) against real runs.
 
-Runs the single trackers on tuning roads (or reads a campaign JSON that has them), builds the
-Preview of every road, and counts, per tracker and oscillation factor, how often the forecast
+Runs the single trackers and stanley-plus on tuning roads (or reads a campaign JSON that has
+them), builds the Preview of every road, and counts, per tracker and oscillation factor, how often the forecast
 first falls below zero at or before the real failure (TP), after it or never (FN), on a road the
 tracker drove through (FP), or nowhere on such a road (TN). Only failures with reliable inputs
 count (GPS reliable over the last 2 s for the GPS trackers, at least half the frames passing
@@ -29,8 +29,7 @@ from hybridtrack.observer.preview import Preview, PreviewParams
 from hybridtrack.roads import generate_roads
 from hybridtrack.vehicle.params import IONIQ_ELECTRIC_2020
 
-SINGLES = ("pp-vision", "pp-gps", "stanley-gps")
-# the forecast's role of each tracker calibrated (stanley-plus fills Stanley's row in ``hybrid``) and its params
+# each tracker calibrated and its role in the forecast (stanley-plus fills Stanley's row in ``hybrid``)
 ROLES = {"pp-vision": "pp-vision", "pp-gps": "pp-gps", "stanley-gps": "stanley-gps", "stanley-plus": "stanley-gps"}
 
 
