@@ -21,6 +21,15 @@ class ImuConfig:
     initial_bias: float = math.radians(0.1)  # [rad] sigma of the bias at start; estimate
     rate_sigma: float = math.radians(0.1)  # [rad/s] gyro noise
 
+    def __post_init__(self):
+        if not (math.isfinite(self.rate_hz) and self.rate_hz > 0):
+            raise ValueError(f"IMU rate_hz must be finite and > 0, got {self.rate_hz}")
+        for name in ("latency", "sigma_static", "sigma_dynamic", "dynamic_above", "bias_walk", "initial_bias",
+                     "rate_sigma"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):  # the noise is drawn as sigma times a standard normal
+                raise ValueError(f"IMU {name} must be finite and >= 0, got {value}")
+
 
 @dataclass(frozen=True)
 class ImuSample:

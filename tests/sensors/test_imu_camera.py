@@ -25,6 +25,13 @@ def test_imu_noise_and_drift_are_small_and_seeded():
     assert np.std(np.diff(errs)) == pytest.approx(math.sqrt(2) * math.radians(0.05), rel=0.2)
 
 
+@pytest.mark.parametrize("field, value", [("sigma_dynamic", -0.001), ("rate_sigma", math.nan), ("rate_hz", 0.0),
+                                          ("bias_walk", math.inf)])
+def test_an_imu_config_with_a_negative_or_non_finite_figure_is_refused(field, value):
+    with pytest.raises(ValueError, match=f"IMU {field} must be finite"):
+        ImuConfig(**{field: value})
+
+
 def test_camera_intrinsics_from_the_field_of_view():
     assert CAM.fx == pytest.approx(820.0)
     assert (CAM.width, CAM.height) == (1640, 590)
