@@ -133,7 +133,7 @@ def choose(gps_ok: bool, dr_ok: bool, complex_road: bool, lanes_ok: bool, previe
     if dr_ok and not lanes_ok:
         wanted, why = select(True, complex_road, False), why + " dead-reckoning"
     if wanted == "pp-gps" and gps_row != "pp-gps":
-        wanted = gps_row
+        wanted, why = gps_row, why + f" ({gps_row} in pp-gps's row)"
     pv = preview
     if pv is None or station is None:
         return wanted, why
@@ -364,7 +364,8 @@ class Hybrid:
         return SteeringCommand(steer, source=wanted, reason=why)
 
     def _near_edge(self, obs: Observation, fix, dr_ok: bool) -> str | None:
-        """Which limit of the lane the car's footprint is within ``edge_stop`` of, on the GNSS pose
+        """Which limit of the lane the car's footprint is within ``edge_stop`` of (at most half the room
+        a car on the route keeps there), on the GNSS pose
         (``fix``) or else the filter's trusted pose (``dr_ok``: only where no vision path steers, as
         its error can be that large); None when it is clear or with no pose to judge by."""
         pose = fix

@@ -20,6 +20,7 @@ from hybridtrack.trackers.base import Observation
 from hybridtrack.units import G, wrap_angle
 
 N_WAYPOINTS = 30  # the paper's global path: 30 map points, 1 m apart
+LEFT_LINE, RIGHT_LINE = 2, 3  # the lane pipeline's labels of the ego lane's lines (lanes.pipeline.LANE_LABELS)
 RTK_FIXED = 4  # GGA fix quality of an RTK fixed solution (sensors.nmea's, not imported: it loads pynmea2)
 
 
@@ -147,7 +148,7 @@ class DeadReckoningParams:
     fix_sigma: float = 0.02  # [m] RTK fixed (SPEC section 3: 1 cm + 1 ppm CEP)
     vision_sigma: float = 0.08  # [m] lateral offset of the vehicle in its lane from the vision path
     vision_gate: float = 3.0  # [sigma] a vision offset further from the pose than this is not believed
-    vision_min_radius: float = 60.0  # [m] with a tighter curve in view the fits' offset at the car is not used ...
+    vision_min_radius: float = 60.0  # [m] with a tighter curve in view (it bends the fits) no lane measurement ...
     vision_reach: float = 30.0  # [m] ... from the car to the top view's far edge (29.9 m)
     vision_near: float = 8.0  # [m] a lane line's fit is used only if it starts this close (nearest ground: 5.4 m)
     vision_width_tol: float = 0.3  # [m] two lines this far from the map's lane width apart are not both the ego lane's
@@ -181,10 +182,12 @@ class DeadReckoningParams:
 
 class DeadReckoning:
     """The rear-axle pose while GNSS is unreliable: a small extended Kalman filter on (x, y, IMU yaw
-    bias). It moves with the wheel speed along the IMU yaw, takes every reliable RTK fix (and
-    learns the IMU's bias from them), and, without GNSS, the vehicle's lateral offset in its lane
-    from a reliable vision path (a measurement along the route's normal: in curves it also
-    bounds the error along the road). While GPS is reliable the pose it gives is the GNSS pose of
+    bias). It moves with the rear axle's speed along the IMU yaw less the modelled slip, takes every
+    reliable RTK fix (and learns the IMU's bias from them), and, without GNSS, the lane centre's
+    lateral position ahead from a reliable vision path's lines, against the map seen from its pose
+    (it bounds the error across the road, and the heading). ``Observation.speed`` is taken as the
+    body's speed, as the simulator gives it; for a bus that gives the rear axle's, pass
+    ``cg_to_rear=0``. While GPS is reliable the pose it gives is the GNSS pose of
     ``gnss_pose``, its heading less the IMU bias the RTK track shows where that is beyond the IMU's
     accuracy (an IMU fault); the filter keeps its estimate ready for the outage, and checks each
     fix against it (``plausible``)."""
@@ -331,8 +334,8 @@ class DeadReckoning:
 
     def _straight_in_view(self, proj) -> bool:
         """Whether the road from the car to the top view's far edge is straighter than
-        ``vision_min_radius``: the lane fits span that stretch, and a curve in it bends their
-        extrapolation to the car (by tenths of a metre where a tight curve begins 20 m ahead)."""
+        ``vision_min_radius``: the lane fits span that stretch, and a curve in it bends them (by
+        tenths of a metre near the car where a tight curve begins 20 m ahead)."""
         hd = self.hdmap
         kappa = hd.route.kappa[proj.index:hd.index(proj.s + self.p.vision_reach) + 1]
         return len(kappa) > 0 and float(np.abs(kappa).max()) <= 1.0 / self.p.vision_min_radius
@@ -343,22 +346,26 @@ class DeadReckoning:
         measurement's h (its gradient in x, y and the IMU bias: a point ahead moves with the heading)
         and innovation, or None.
 
-        It is read inside the lines' fits, at the nearest distance both were seen, not extrapolated to
-        the car: a short straight fit of a line in a curve is off by x^2 / 2R at the car (0.25 m on a
-        165 m radius when the line is seen over 5-13 m), and a line seen only from 20 m on (where paint
-        resumes) would be metres off. So only lines whose fit starts within ``vision_near`` count; each
-        gives the centre with the map's lane width, and two must be that width apart within
-        ``vision_width_tol`` (else one of them is not the ego lane's line, and neither is believed).
-        A lane measurement without per-line fits (a user's own detector) gives the path's offset at
-        the car where both lines made it."""
+        It is read inside the lines' fits, at the nearest distance both were seen (moved on by the
+        frame's age along the road, but not turned: in a steady curve of radius R that reads
+        (x^2 - (x - moved)^2) / 2R of offset, 3 cm on 100 m at 15 m/s and the camera's 0.04 s; a
+        known bias, left as measured), not extrapolated to the car: a short straight fit of a line
+        in a curve is off by x^2 / 2R at the car (0.25 m on a 165 m radius when the line is seen over 5-13 m), and
+        a line seen only from 20 m on (where paint resumes) would be metres off. So only lines whose
+        fit starts within ``vision_near`` count; each gives the centre with the map's lane width, and
+        two must be that width apart within ``vision_width_tol`` (else one of them is not the ego
+        lane's line, and neither is believed). A lane measurement without per-line fits (a user's own
+        detector) gives the path's offset at the car where both lines made it."""
         fits = getattr(lanes, "lanes", None)
-        if not fits or len(fits) < 3:
+        if not fits:
             if getattr(lanes, "source", "both") != "both" or lanes.offset_at_vehicle is None:
                 return None
             return (-math.sin(proj.yaw), math.cos(proj.yaw), 0.0), -float(lanes.offset_at_vehicle) - proj.lateral
         width = float(self.hdmap.lane_width[proj.index])
-        seen = [f if f.present and f.span is not None and f.span[0] <= self.p.vision_near else None
-                for f in (fits[1], fits[2])]  # the ego lane's left and right lines
+        by_label = {getattr(f, "label", None): f for f in fits}
+        seen = [f if (f is not None and f.present and f.span is not None and len(f.coefficients) == 4
+                      and f.span[0] <= self.p.vision_near) else None
+                for f in (by_label.get(LEFT_LINE), by_label.get(RIGHT_LINE))]  # the ego lane's two lines
         starts = [f.span[0] for f in seen if f is not None]
         if not starts:
             return None

@@ -306,6 +306,39 @@ def test_the_edge_stop_allows_for_the_room_a_car_on_the_route_itself_keeps(tmp_p
     assert "right limit" in hybrid._near_edge(None, Pose(x, y, yaw, 5.0), False)
 
 
+def test_the_lane_measurement_sees_a_heading_error_without_a_lateral_one(tmp_path):
+    dr, x0, y0, yaw = _started(tmp_path)
+    dr.z[2] = math.radians(1.0)  # the filter believes the IMU reads 1 deg too far left: it heads 1 deg right
+    lanes = _fits(0.05, left=(1.75, 5.5), right=(-1.75, 5.5))  # the car centred and straight in its lane
+    obs = _obs(0.05, x0 + 0.5, y0, yaw, 10.0, gnss_ok=False, lanes=lanes)
+    proj = dr.hdmap.project(x0 + 0.5, y0, 0.5)
+    h, innovation = dr._lane_measurement(obs, lanes, proj)
+    assert h[2] > 5.0 and innovation < -0.05  # 5.5 m ahead, 1 deg: the lane looks 0.1 m to the right of the map
+    before = dr.z[2]
+    dr.update(obs, False, True)
+    assert abs(dr.z[2]) < abs(before)  # the bias moves towards the truth
+
+
+def test_dead_reckonings_line_labels_are_the_lane_pipelines():
+    from hybridtrack.lanes.pipeline import LANE_NAMES
+    from hybridtrack.trackers.localization import LEFT_LINE, RIGHT_LINE
+
+    assert (LANE_NAMES[LEFT_LINE], LANE_NAMES[RIGHT_LINE]) == ("left", "right")
+
+
+def test_the_forecast_takes_stanley_plus_own_oscillation_factor(tmp_path):
+    from dataclasses import replace
+
+    from hybridtrack.observer.preview import PreviewParams
+
+    sc = _road(tmp_path, "fast", [{"type": "straight", "length": 600}], 90)
+    base = PreviewParams(stanley="stanley-plus")
+    calm = Preview(sc.hdmap, V, replace(base, oscillation_stanley_plus=0.0), trackers=("stanley-gps",))
+    wary = Preview(sc.hdmap, V, replace(base, oscillation_stanley_plus=3.0, oscillation_stanley=0.0),
+                   trackers=("stanley-gps",))
+    assert wary.room["stanley-gps"].min() < calm.room["stanley-gps"].min()
+
+
 # --- the hybrid's choice ---
 
 class _StubPreview:
