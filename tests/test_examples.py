@@ -36,7 +36,8 @@ def test_the_hybrid_runs_on_a_real_nmea_log_and_label_images(shared_data):
     out = _run("hybrid_from_nmea.py", str(shared_data / "nmea" / "nmea-rtk.log"))
     assert out.startswith("122 fixes, 0 lines rejected")
     assert "GGA quality 2" in out and "gps=0" in out  # DGPS: not reliable, pp-vision
-    assert re.search(r"pp-gps \(gps=1 .*GGA quality 4", out)  # RTK fixed: reliable
+    # RTK fixed: reliable; no lanes on a simple road: Table 3's pp-gps row, filled by stanley-plus in hybrid
+    assert re.search(r"stanley-gps \(gps=1 map=0 lane=0 \(stanley-gps in pp-gps's row\).*GGA quality 4", out)
 
 
 def test_a_user_tracker_runs_in_the_bench_by_its_path(tmp_path):
