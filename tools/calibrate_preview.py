@@ -1,9 +1,9 @@
 """Calibrate the observer's forecast (hybridtrack/observer/preview.py) against real runs.
 
 Runs the single trackers and stanley-plus on tuning roads (or reads a campaign JSON that has
-them), builds the Preview of every road, and counts, per tracker and oscillation factor, how often the forecast
-first falls below zero at or before the real failure (TP), after it or never (FN), on a road the
-tracker drove through (FP), or nowhere on such a road (TN). Only failures with reliable inputs
+them), builds the Preview of every road, and counts, per tracker and oscillation factor, how
+often the forecast first falls below zero at or before the real failure (TP), after it or never
+(FN), on a road the tracker drove through (FP), or nowhere on such a road (TN). Only failures with reliable inputs
 count (GPS reliable over the last 2 s for the GPS trackers, at least half the frames passing
 equation 7 for pp-vision): the forecast is about geometry and dynamics, not sensor outages.
 

@@ -25,7 +25,6 @@ minimal-risk stop) takes over in the simulator.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -35,7 +34,7 @@ from hybridtrack.maps.hdmap import HDMap
 from hybridtrack.observer.preview import TRACKERS, PreviewParams, cached_preview
 from hybridtrack.observer.reliability import gps_reliable, lane_reliable
 from hybridtrack.trackers.base import Observation, SteeringCommand, require_map
-from hybridtrack.trackers.localization import DeadReckoning, DeadReckoningParams, gnss_pose
+from hybridtrack.trackers.localization import DeadReckoning, DeadReckoningParams, gnss_pose, map_lateral_ahead
 from hybridtrack.trackers.pp_plus import PurePursuitPlusGps, PurePursuitPlusVision
 from hybridtrack.trackers.pure_pursuit import PP_VISION, PurePursuitGps, PurePursuitVision
 from hybridtrack.trackers.stanley import StanleyGps
@@ -170,12 +169,8 @@ def agrees_with_map(lanes, t: float, speed: float, hdmap: HDMap, station: float 
     a = u - k
     y_vision = (1.0 - a) * float(path[k, 1]) + a * float(path[k + 1, 1])
     i = hdmap.index(station + AGREEMENT_AT) if station is not None else hdmap.project(pose.x, pose.y).index
-    r = hdmap.route
-    dx, dy = float(r.x[i]) - pose.x, float(r.y[i]) - pose.y
-    c, sn = math.cos(pose.yaw), math.sin(pose.yaw)
-    ahead, left = c * dx + sn * dy, -sn * dx + c * dy
     # the map path's lateral offset where the vision path is read (the route point is about AGREEMENT_AT ahead)
-    y_map = left + (AGREEMENT_AT - ahead) * math.tan(float(r.yaw[i]) - pose.yaw)
+    _, y_map = map_lateral_ahead(hdmap, i, pose.x, pose.y, pose.yaw, AGREEMENT_AT)
     return abs(y_vision - y_map) <= tolerance
 
 

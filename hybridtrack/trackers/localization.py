@@ -80,6 +80,17 @@ REMATCH_LATERAL = 10.0  # [m] a match this far from the route is not the car's: 
 # distance at which HDMap.project also stops following its hint; not imported: maps.hdmap loads yaml)
 
 
+def map_lateral_ahead(hdmap, i: int, x: float, y: float, yaw: float, at: float) -> tuple[float, float]:
+    """Route sample ``i`` seen from the pose (x, y, yaw): how far ahead of it the sample lies [m], and
+    the route's lateral offset [m, + left] in the pose's frame ``at`` metres ahead (carried on from the
+    sample along the route's direction there). The vision checks compare a lane path with this."""
+    r = hdmap.route
+    dx, dy = float(r.x[i]) - x, float(r.y[i]) - y
+    c, sn = math.cos(yaw), math.sin(yaw)
+    ahead, left = c * dx + sn * dy, -sn * dx + c * dy
+    return ahead, left + (at - ahead) * math.tan(float(r.yaw[i]) - yaw)
+
+
 def follow(hdmap, x: float, y: float, s_hint: float | None, window: float = 8.0):
     """The map match of (x, y) followed from ``s_hint`` (so that a road crossing itself keeps the
     car on its branch), or matched afresh over the whole route when the followed one is more than
@@ -350,12 +361,12 @@ class DeadReckoning:
         frame's age along the road, but not turned: in a steady curve of radius R that reads
         (x^2 - (x - moved)^2) / 2R of offset, 3 cm on 100 m at 15 m/s and the camera's 0.04 s; a
         known bias, left as measured), not extrapolated to the car: a short straight fit of a line
-        in a curve is off by x^2 / 2R at the car (0.25 m on a 165 m radius when the line is seen over 5-13 m), and
-        a line seen only from 20 m on (where paint resumes) would be metres off. So only lines whose
-        fit starts within ``vision_near`` count; each gives the centre with the map's lane width, and
-        two must be that width apart within ``vision_width_tol`` (else one of them is not the ego
-        lane's line, and neither is believed). A lane measurement without per-line fits (a user's own
-        detector) gives the path's offset at the car where both lines made it."""
+        in a curve is off by x^2 / 2R at the car (0.25 m on a 165 m radius when the line is seen over
+        5-13 m), and a line seen only from 20 m on (where paint resumes) would be metres off. So only
+        lines whose fit starts within ``vision_near`` count; each gives the centre with the map's lane
+        width, and two must be that width apart within ``vision_width_tol`` (else one of them is not
+        the ego lane's line, and neither is believed). A lane measurement without per-line fits (a
+        user's own detector) gives the path's offset at the car where both lines made it."""
         fits = getattr(lanes, "lanes", None)
         if not fits:
             if getattr(lanes, "source", "both") != "both" or lanes.offset_at_vehicle is None:
@@ -379,14 +390,10 @@ class DeadReckoning:
             measured = left - 0.5 * width if left is not None else right + 0.5 * width
         moved = max(obs.speed, 0.0) * max(obs.t - lanes.stamp, 0.0) if lanes.stamp is not None else 0.0
         x_now = x_seen - moved  # the frame was taken this far back: the point seen is now this far ahead
-        r = self.hdmap.route
-        i = self.hdmap.index(proj.s + x_now)
         heading = obs.imu.yaw - self.z[2]
-        c, sn = math.cos(heading), math.sin(heading)
-        dx, dy = float(r.x[i]) - self.z[0], float(r.y[i]) - self.z[1]
-        ahead, lateral = c * dx + sn * dy, -sn * dx + c * dy
-        predicted = lateral + (x_now - ahead) * math.tan(wrap_angle(float(r.yaw[i]) - heading))
-        return (sn, -c, ahead), measured - predicted
+        ahead, predicted = map_lateral_ahead(self.hdmap, self.hdmap.index(proj.s + x_now), self.z[0], self.z[1],
+                                             heading, x_now)
+        return (math.sin(heading), -math.cos(heading), ahead), measured - predicted
 
     def _weak_fix(self, obs: Observation) -> None:
         """An RTK fixed position unreliable only by its geometry (HDOP at or above ``weak_hdop``: the
