@@ -122,13 +122,16 @@ def load_model(checkpoint: str | Path):
     return model.eval()
 
 
+TIE_TOLERANCE = 1e-5  # relative: max-pool inputs closer than this are a tie that rounding may break either way
+
+
 def export_onnx(model, path: str | Path) -> float:
     """Export to ONNX (one input 'image' (1, 3, 120, 328); outputs 'seg', 'exist'); returns the
-    largest difference between onnxruntime's and PyTorch's outputs on a test input."""
+    largest difference between onnxruntime's and PyTorch's outputs on a test input (see
+    ``onnx_difference``: a max-pool near-tie is taken as onnxruntime breaks it)."""
     import contextlib
     import io
 
-    import onnxruntime as ort
     import torch
 
     model = model.eval()
@@ -138,8 +141,80 @@ def export_onnx(model, path: str | Path) -> float:
     with contextlib.redirect_stdout(io.StringIO()):  # the exporter reports its passes on stdout
         torch.onnx.export(model, (x,), str(path), input_names=["image"], output_names=["seg", "exist"],
                           opset_version=18, dynamo=True, external_data=False)
-    with torch.no_grad():
-        ref = [t.numpy() for t in model(x)]
-    sess = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
+    return onnx_difference(model, path, x)[0]
+
+
+def onnx_difference(model, path: str | Path, x) -> tuple[float, int]:
+    """(largest |onnxruntime - PyTorch| over both outputs on input ``x``, number of near-ties).
+
+    ENet's decoder max-unpools with the encoder's max-pool indices, and an argmax is not
+    continuous: where two values of a 2 x 2 window are within rounding (a trained model has a few
+    such windows per image: one after 20 training steps at seed 1 was 2.5610945 vs 2.5610948 in
+    PyTorch, 1 ulp, and equal in onnxruntime, whose convolution and batch norm round differently),
+    the two pick different pixels, and the unpooled value lands one pixel off (0.15 in 'seg'). Both
+    are right; so the indices of the exported graph's max-pools are read out, and PyTorch is run
+    again taking onnxruntime's index at the windows where the two values are within
+    ``TIE_TOLERANCE`` of each other. Any other difference of the indices (a real export error)
+    stays in PyTorch's run and so in the result."""
+    import onnx
+    import onnxruntime as ort
+    import torch
+
+    graph = onnx.load(str(path))
+    pools = [n for n in graph.graph.node if n.op_type == "MaxPool" and len(n.output) == 2 and n.output[1]
+             and [int(k) for a in n.attribute if a.name == "kernel_shape" for k in a.ints] == [2, 2]]
+    graph.graph.output.extend(onnx.ValueInfoProto(name=n.output[1]) for n in pools)
+    options = ort.SessionOptions()
+    options.intra_op_num_threads = 1
+    sess = ort.InferenceSession(graph.SerializeToString(), options, providers=["CPUExecutionProvider"])
     got = sess.run(None, {"image": x.numpy()})
-    return float(max(np.abs(a - b).max() for a, b in zip(got, ref, strict=True)))
+    got, ort_indices = got[:2], got[2:]
+    torch_pools = [m for m in model.modules() if isinstance(m, torch.nn.MaxPool2d) and m.return_indices]
+    if len(ort_indices) != len(torch_pools):
+        raise RuntimeError(f"{path}: {len(ort_indices)} max-pools with indices in the ONNX graph, "
+                           f"{len(torch_pools)} in the model")
+
+    seen: list[tuple[np.ndarray, np.ndarray]] = []  # each pool's input and PyTorch's indices, in run order
+
+    def record(module, args, out):
+        seen.append((args[0].numpy().copy(), out[1].numpy().copy()))
+
+    def run(hook):
+        handles = [m.register_forward_hook(hook) for m in torch_pools]
+        try:
+            with torch.no_grad():
+                return [t.numpy() for t in model(x)]
+        finally:
+            for h in handles:
+                h.remove()
+
+    ref = run(record)
+    patched, ties = [], 0
+    for (inp, idx), flat in zip(seen, ort_indices, strict=True):
+        n, c, h, w = inp.shape
+        if flat.shape != idx.shape:
+            raise RuntimeError(f"{path}: a max-pool's indices are {flat.shape} in ONNX, {idx.shape} in PyTorch")
+        plane = flat - (np.arange(n * c).reshape(n, c, 1, 1) * (h * w))  # ONNX's index runs over N, C, H, W
+        new, k = near_tie_indices(inp, idx, plane)
+        patched.append(new)
+        ties += k
+    if ties:
+        queue = iter(patched)
+        ref = run(lambda module, args, out: (out[0], torch.from_numpy(next(queue))))
+    return float(max(np.abs(a - b).max() for a, b in zip(got, ref, strict=True))), ties
+
+
+def near_tie_indices(inp: np.ndarray, mine: np.ndarray, theirs: np.ndarray,
+                     tolerance: float = TIE_TOLERANCE) -> tuple[np.ndarray, int]:
+    """Max-pool indices (in-plane, as PyTorch's) ``mine`` with ``theirs`` taken where the two point at
+    values of ``inp`` (N, C, H, W) within ``tolerance`` (relative, at least absolute) of each other;
+    returns them and how many were taken. Where ``theirs`` points elsewhere (or outside the plane),
+    ``mine`` stays."""
+    n, c, h, w = inp.shape
+    values = inp.reshape(n, c, h * w)
+    ok = (theirs >= 0) & (theirs < h * w)
+    safe = np.where(ok, theirs, mine)
+    a = np.take_along_axis(values, mine.reshape(n, c, -1), axis=2).reshape(mine.shape)
+    b = np.take_along_axis(values, safe.reshape(n, c, -1), axis=2).reshape(mine.shape)
+    take = ok & (safe != mine) & (np.abs(a - b) <= tolerance * np.maximum(1.0, np.abs(a)))
+    return np.where(take, safe, mine), int(take.sum())

@@ -12,7 +12,13 @@ from hybridtrack.perception.segmenter import (  # noqa: E402
     default_model_path,
     prepare,
 )
-from hybridtrack.perception.train import TrainConfig, export_onnx, load_model, train  # noqa: E402
+from hybridtrack.perception.train import (  # noqa: E402
+    TrainConfig,
+    export_onnx,
+    load_model,
+    near_tie_indices,
+    train,
+)
 
 torch.set_num_threads(1)
 
@@ -40,13 +46,24 @@ def test_a_fresh_model_exports_to_onnx_exactly(tmp_path):
     assert export_onnx(EnetSad(), tmp_path / "m.onnx") < 1e-5
 
 
-@pytest.mark.xfail(strict=False, reason="known since 2026-12-19: with the PyPI dependency set of that day (also at "
-                   "9101630, whose CI passed two days before), the ONNX export of a model trained 20 steps differs "
-                   "from PyTorch by 0.149 in 'seg' (not in 'exist'; a fresh model exports exactly); not yet found")
 def test_a_trained_model_exports_to_onnx_exactly(tmp_path, data):
     cfg = TrainConfig(steps=20, batch=2, lr=5e-3, frames=16, seed=1, sad_start=14, checkpoint_every=10, threads=1)
     train(cfg, tmp_path / "a", data=data)
     assert export_onnx(load_model(tmp_path / "a" / "checkpoint.pt"), tmp_path / "m.onnx") < 1e-4
+
+
+def test_a_max_pool_near_tie_is_taken_as_onnxruntime_breaks_it():
+    # the window onnxruntime and PyTorch broke differently after 20 steps at seed 1 (1 ulp apart in
+    # PyTorch, equal in onnxruntime), beside a window with a clear maximum
+    inp = np.array([[[[2.5610945, 1.3342862, 3.0, 1.0],
+                      [0.0329043, 2.5610948, 0.0, 2.0]]]], np.float32)
+    _, mine = torch.nn.functional.max_pool2d(torch.from_numpy(inp), 2, 2, return_indices=True)
+    mine = mine.numpy()
+    assert mine.tolist() == [[[[5, 2]]]]
+    new, taken = near_tie_indices(inp, mine, np.array([[[[0, 7]]]]))  # the tie broken the other way; 2.0 < 3.0
+    assert new.tolist() == [[[[0, 2]]]] and taken == 1  # a real disagreement stays and shows in the outputs
+    new, taken = near_tie_indices(inp, mine, np.array([[[[0, 99]]]]))  # outside the plane
+    assert new.tolist() == [[[[0, 2]]]] and taken == 1
 
 
 def test_short_training_lowers_the_loss_resumes_exactly_and_exports_to_onnx(tmp_path, data):
