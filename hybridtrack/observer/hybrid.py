@@ -25,6 +25,8 @@ minimal-risk stop) takes over in the simulator.
 
 from __future__ import annotations
 
+import math
+from collections import deque
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -68,14 +70,21 @@ class HybridParams:
     drift_aiding: bool = False  # with dead reckoning: follow a drifting gyro on the lane and with weak fixes (faults)
     edge_stop: float = 0.0  # [m] brake while the footprint, on the pose trusted, is this close to the lane's
     # limits (0: no check; faults)
+    edge_recovery: bool = False  # with the edge stop, and RTK: pp-vision near a limit hands over to the GPS
+    # Stanley (which steers on the fix's cross-track and heading error)
 
 
 PAPER = HybridParams()
 IMPROVED = HybridParams(dwell=0.3, blend_time=0.1, bumpless=True, lane_debounce=0.1, anticipate=0.5, vision_gate=True,
                         map_agreement=0.5, dead_reckoning=True, foresee=True, room_min=0.1, stanley="stanley-plus",
                         fix_check=True, minimal_risk_stop=True, course_aiding=True, yaw_check=True,
-                        drift_aiding=True, dr_agreement=True, edge_stop=0.15, gps_row="stanley-gps")
-EDGE_HOLD = 1.0  # [s] the edge stop brakes this long after the footprint was last near a limit
+                        drift_aiding=True, dr_agreement=True, edge_stop=0.15, edge_recovery=True,
+                        gps_row="stanley-gps")
+EDGE_HOLD = 1.0  # [s] the edge stop brakes (and the edge recovery holds) this long after it was last called for
+EDGE_WINDOW = 1.0  # [s] the footprint's room over this last stretch gives its closing speed (a least-squares slope)
+EDGE_TLC = 2.0  # [s] near a limit, the edge stop brakes when the footprint is predicted to cross it this soon ...
+EDGE_CLOSING = 0.05  # [m/s] ... closing at least this fast (3 sigma of the slope's noise with RTK) ...
+EDGE_FLOOR = 1.0 / 3.0  # ... or, with the full margin, when it keeps less than this share of it
 AGREEMENT_AT = 10.0  # [m] ahead of the rear axle, where the vision path and the map path are compared
 
 
@@ -232,7 +241,8 @@ class Hybrid:
         if params.dead_reckoning:
             drift = params.drift_aiding
             dr_params = DeadReckoningParams(course_aiding=params.course_aiding, yaw_check=params.yaw_check,
-                                            slip_noise=drift, vision_walk=drift, weak_fixes=drift)
+                                            slip_noise=drift, vision_walk=drift, weak_fixes=drift,
+                                            float_fixes=drift)
             self.dr = DeadReckoning(hdmap, vehicle.gnss_x, hdmap.utm_zone, vehicle.rear_slip_gain, params=dr_params,
                                     cg_to_rear=vehicle.cg_to_rear)
             for name in ("pp-gps", "stanley-gps"):
@@ -255,6 +265,8 @@ class Hybrid:
         self._lane_bad_since: float | None = None
         self._good_lanes = None
         self._edge: tuple[float, str] | None = None  # (until when, why) the edge stop brakes
+        self._near: tuple[float, str] | None = None  # (until when, why) the edge recovery holds
+        self._rooms: deque = deque()  # (t, the footprint's room) over the last EDGE_WINDOW
         self.switches: list[dict] = []
         self.signals: tuple[bool, bool, bool] | None = None
         if self.dr is not None:
@@ -320,7 +332,15 @@ class Hybrid:
         wanted, why = choose(gps_ok, dr_ok, complex_road, lanes_ok, self.preview, self.station, obs.speed,
                              self.p.room_min, self.p.gps_row)
         self.signals = (gps_ok, complex_road, lanes_ok)  # the three signals of Table 3, this cycle
-        if wanted != self.active and self.active is not None and obs.t - self._since < self.p.dwell:
+        if self.p.edge_stop > 0.0:
+            self._watch_edge(obs, fix if gps_ok else None, dr_ok and not lanes_ok)
+        braking = self._edge is not None and obs.t <= self._edge[0]
+        recovering = (self.p.edge_recovery and gps_ok and wanted == "pp-vision" and self._near is not None
+                      and obs.t <= self._near[0])
+        if recovering:  # pp-vision took the car near a limit: Stanley on the fix steers it back
+            wanted, why = "stanley-gps", why + f" edge recovery: {self._near[1]}"
+        if (wanted != self.active and self.active is not None and obs.t - self._since < self.p.dwell
+                and not recovering):
             held = self._last.get(self.active)
             if held is not None and held.steer is not None:
                 wanted = self.active  # dwell: no switch yet (unless the tracker in control has no command)
@@ -348,21 +368,53 @@ class Hybrid:
             if a >= 1.0:
                 self._blend_from = None
         self._steer = steer
-        if self.p.edge_stop > 0.0:
-            edge = self._near_edge(obs, fix if gps_ok else None, dr_ok and not lanes_ok)
-            if edge is not None:
-                self._edge = (obs.t + EDGE_HOLD, edge)
-            if self._edge is not None and obs.t <= self._edge[0]:
-                # steer on as chosen, and brake (held a while: the footprint swings back and forth
-                # across the margin as the car yaws): a minimal-risk stop tried before the lane is left
-                return SteeringCommand(steer, source=wanted, reason=f"{why} edge: {self._edge[1]}", stop=True)
+        if braking:
+            # steer on as chosen, and brake (held a while: the footprint swings back and forth
+            # across the margin as the car yaws): a minimal-risk stop tried before the lane is left
+            return SteeringCommand(steer, source=wanted, reason=f"{why} edge: {self._edge[1]}", stop=True)
         return SteeringCommand(steer, source=wanted, reason=why)
 
-    def _near_edge(self, obs: Observation, fix, dr_ok: bool) -> str | None:
-        """Which limit of the lane the car's footprint is within ``edge_stop`` of (at most half the room
-        a car on the route keeps there), on the GNSS pose
-        (``fix``) or else the filter's trusted pose (``dr_ok``: only where no vision path steers, as
-        its error can be that large); None when it is clear or with no pose to judge by."""
+    def _watch_edge(self, obs: Observation, fix, dr_ok: bool) -> None:
+        """The edge stop and the edge recovery, from the footprint's room to the lane's limits
+        (``_edge_room``) and its closing speed: near a limit (within the margin) the recovery is
+        called for; departing (near, and predicted to cross within ``EDGE_TLC``, or nearer than
+        ``EDGE_FLOOR`` of the full margin) the stop. A car that holds a steady distance inside the
+        margin (a narrow lane, a tracker's usual error in a curve), or where even a car on the route
+        keeps less than twice the margin (a narrow lane in a hairpin: within the pose's and the
+        footprint's noise), is braked only while it is seen closing in."""
+        edge = self._edge_room(obs, fix, dr_ok)
+        if edge is None:
+            self._rooms.clear()
+            return
+        room, margin, side = edge
+        rooms = self._rooms
+        rooms.append((obs.t, room))
+        while rooms[0][0] < obs.t - EDGE_WINDOW - 1e-9:
+            rooms.popleft()
+        if room >= margin:
+            return
+        where = f"{side} limit {room:.2f} m away"
+        self._near = (obs.t + EDGE_HOLD, where)
+        closing = self._closing_speed()
+        tlc = room / closing if closing > 0.0 else math.inf
+        if (closing >= EDGE_CLOSING and tlc < EDGE_TLC) or (margin >= self.p.edge_stop and room < EDGE_FLOOR * margin):
+            self._edge = (obs.t + EDGE_HOLD, where + (f", crossing in {tlc:.1f} s" if tlc < math.inf else ""))
+
+    def _closing_speed(self) -> float:
+        """[m/s] how fast the footprint's room shrinks: the least-squares slope over ``EDGE_WINDOW``
+        (0 with fewer than three samples)."""
+        if len(self._rooms) < 3:
+            return 0.0
+        t, r = np.array(self._rooms).T
+        t = t - t.mean()
+        return float(-(t @ (r - r.mean())) / max(float(t @ t), 1e-12))
+
+    def _edge_room(self, obs: Observation, fix, dr_ok: bool) -> tuple[float, float, str] | None:
+        """(room [m] the car's footprint keeps to the nearer limit of its lane, the margin, that
+        side), on the GNSS pose (``fix``) or else the filter's trusted pose (``dr_ok``: only where
+        no vision path steers, as its error can be that large); None with no pose to judge by. The
+        margin is ``edge_stop``, or half the room a car on the route keeps there where that is less
+        (a narrow lane in a tight turn: the front corner swings out)."""
         pose = fix
         if pose is None and dr_ok:
             try:
@@ -373,15 +425,11 @@ class Hybrid:
         if pose is None or s is None:
             return None
         left, right = self.hdmap.corridor_excess(pose.x, pose.y, pose.yaw, self._footprint, s)
-        if max(left, right) <= -self.p.edge_stop:
-            return None
-        # where a car on the route itself keeps little room (a narrow lane in a tight turn: the front
-        # corner swings out), nearer than half that room counts, not nearer than edge_stop
-        x, y, yaw = self.hdmap.pose_at(s)
-        on_route = -max(self.hdmap.corridor_excess(x, y, yaw, self._footprint, s))
-        if max(left, right) <= -min(self.p.edge_stop, 0.5 * on_route):
-            return None
-        return f"{'left' if left > right else 'right'} limit {-max(left, right):.2f} m away"
+        room, margin = -max(left, right), self.p.edge_stop
+        if room < margin:
+            x, y, yaw = self.hdmap.pose_at(s)
+            margin = min(margin, 0.5 * max(-max(self.hdmap.corridor_excess(x, y, yaw, self._footprint, s)), 0.0))
+        return room, margin, "left" if left > right else "right"
 
     def _minimal_risk_stop(self, obs: Observation, why: str) -> SteeringCommand | None:
         """Nothing to trust (``minimal_risk_stop``): brake to a standstill steering pp-gps on the

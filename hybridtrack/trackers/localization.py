@@ -22,6 +22,7 @@ from hybridtrack.units import G, wrap_angle
 N_WAYPOINTS = 30  # the paper's global path: 30 map points, 1 m apart
 LEFT_LINE, RIGHT_LINE = 2, 3  # the lane pipeline's labels of the ego lane's lines (lanes.pipeline.LANE_LABELS)
 RTK_FIXED = 4  # GGA fix quality of an RTK fixed solution (sensors.nmea's, not imported: it loads pynmea2)
+RTK_FLOAT = 5  # ... and of an RTK float one
 
 
 @dataclass(frozen=True)
@@ -183,6 +184,12 @@ class DeadReckoningParams:
     weak_fixes: bool = False  # an RTK fixed position with a poor HDOP still corrects the filter (weighted)
     weak_hdop: float = 3.0  # [-] from this HDOP on a fix is unreliable (paper Table 2) ...
     nominal_hdop: float = 0.8  # [-] ... and its error is ``fix_sigma`` times HDOP over this
+    float_fixes: bool = False  # with ``weak_fixes``: an RTK float solution that has converged corrects it too ...
+    float_sigma: float = 0.5  # [m] ... as a measurement this good on each axis (float: decimetres), times HDOP
+    # over ``nominal_hdop`` ...
+    float_window: float = 5.0  # [s] ... once its fixes have moved against the odometry over this long ...
+    float_steady: float = 0.05  # [m/s] ... slower than this on each axis (converging or drifting, it moves) ...
+    float_period: float = 1.0  # [s] ... one fix in this long (its errors are correlated over seconds)
     vision_walk: bool = False  # aided on the lane or by weak fixes, the bias walks at ``aided_walk`` ...
     aided_walk: float = math.radians(0.1)  # [rad / sqrt(s)] ... (a drifting gyro can be followed)
     slip_noise: bool = False  # the slip model's error (``slip_error``) is process noise across the course
@@ -229,6 +236,9 @@ class DeadReckoning:
         # when a vision offset or a weak fix was last measured, gated out or not: while they come, the bias
         # walks faster (a drifting gyro), and if the gate shuts them out its growing uncertainty opens it again
         self._aided_t = -math.inf
+        self._shift = [0.0, 0.0]  # [m] what the corrections moved the position by, all added up
+        self._floats: deque = deque()  # (t, x, y) of the float fixes, less the odometry's position (for float_steady)
+        self._float_t = -math.inf  # when a float fix last corrected the filter
         self._track: deque = deque()  # (t, x, y, slip, IMU course) at the fixes taken, for the course aiding
         self._bias_outliers = 0
         self.heading_bias, self.bias_var, self._bias_t = 0.0, self.p.heading_sigma**2, 0.0  # from the track
@@ -400,16 +410,53 @@ class DeadReckoning:
         paper's limit, not good enough to steer on) is still a measurement for the filter, its error
         scaled by HDOP against the nominal one, and gated on both axes together at ``vision_gate``
         sigma each (a fix the plausibility check refused has a nominal HDOP and never comes here)."""
-        g = obs.gnss
-        if (g is None or g.stamp is None or g.stamp == self._fix_stamp or g.quality != RTK_FIXED
-                or not math.isfinite(g.hdop) or g.hdop < self.p.weak_hdop):
+        g, p = obs.gnss, self.p
+        if g is None or g.stamp is None or g.stamp == self._fix_stamp or not math.isfinite(g.hdop):
+            return
+        if g.quality == RTK_FLOAT and p.float_fixes:
+            self._float_fix(obs)
+            return
+        self._floats.clear()
+        if g.quality != RTK_FIXED or g.hdop < p.weak_hdop:
             return
         try:
             fix = gnss_pose(obs, self.lever_x, self.utm_zone, self.gnss, self.yaw_correction)
         except ObservationError:
             return
         self._fix_stamp, self._aided_t = g.stamp, obs.t
-        r = (self.p.fix_sigma * g.hdop / self.p.nominal_hdop) ** 2
+        self._position_measurement(fix, (p.fix_sigma * g.hdop / p.nominal_hdop) ** 2)
+
+    def _float_fix(self, obs: Observation) -> None:
+        """An RTK float fix (``float_fixes``): a measurement of ``float_sigma`` times HDOP over the
+        nominal one, one a ``float_period``, once the float solution has converged: its fixes, less
+        the odometry's position (the filter's, less what the corrections moved it by), have moved
+        slower than ``float_steady`` on each axis over the last ``float_window`` (least-squares
+        slopes). A solution still converging after an outage, or drifting (multipath under an
+        obstructed sky), moves against the odometry; a converged one scatters about a fixed
+        offset, the filter's own error."""
+        g, p = obs.gnss, self.p
+        self._fix_stamp = g.stamp
+        try:
+            fix = gnss_pose(obs, self.lever_x, self.utm_zone, self.gnss, self.yaw_correction)
+        except ObservationError:
+            return
+        floats = self._floats
+        floats.append((obs.t, fix.x - self.z[0] + self._shift[0], fix.y - self.z[1] + self._shift[1]))
+        while floats[0][0] < obs.t - p.float_window - 1e-9:
+            floats.popleft()
+        if obs.t - floats[0][0] < 0.9 * p.float_window or obs.t - self._float_t < p.float_period:
+            return
+        t, x, y = np.array(floats).T
+        t = t - t.mean()
+        tt = max(float(t @ t), 1e-12)
+        if max(abs(float(t @ (x - x.mean()))), abs(float(t @ (y - y.mean())))) / tt > p.float_steady:
+            return
+        self._float_t, self._aided_t = obs.t, obs.t
+        self._position_measurement(fix, (p.float_sigma * g.hdop / p.nominal_hdop) ** 2)
+
+    def _position_measurement(self, fix: Pose, r: float) -> None:
+        """A weak fix (variance ``r`` on each axis), gated on both axes together at ``vision_gate``
+        sigma each."""
         dx, dy = fix.x - self.z[0], fix.y - self.z[1]
         if dx * dx / (self.P[0][0] + r) + dy * dy / (self.P[1][1] + r) <= 2.0 * self.p.vision_gate**2:
             self._correct_position(fix.x, fix.y, r)
@@ -588,6 +635,8 @@ class DeadReckoning:
         k = [v / s for v in ph]
         for i in range(3):
             self.z[i] += k[i] * innovation
+        self._shift[0] += k[0] * innovation
+        self._shift[1] += k[1] * innovation
         self.P = [[P[i][j] - k[i] * ph[j] for j in range(3)] for i in range(3)]
 
     def best_guess(self, obs: Observation) -> Pose:

@@ -301,9 +301,42 @@ def test_the_edge_stop_allows_for_the_room_a_car_on_the_route_itself_keeps(tmp_p
     footprint = np.array(V.footprint())
     on_route = -max(sc.hdmap.corridor_excess(x, y, yaw, footprint, s))
     assert 0.0 < on_route < IMPROVED.edge_stop  # a narrow lane in a tight turn: the front corner swings out
-    assert hybrid._near_edge(None, Pose(x, y, yaw, 5.0), False) is None  # on the route: no stop
+    room, margin, _ = hybrid._edge_room(None, Pose(x, y, yaw, 5.0), False)
+    assert room == pytest.approx(on_route) and margin == pytest.approx(0.5 * on_route)  # on the route: clear
     x, y, _ = sc.hdmap.pose_at(s, lateral=-0.7 * on_route)  # towards the outer (right) limit
-    assert "right limit" in hybrid._near_edge(None, Pose(x, y, yaw, 5.0), False)
+    room, margin, side = hybrid._edge_room(None, Pose(x, y, yaw, 5.0), False)
+    assert room < margin and side == "right"
+
+
+def _edge_watch(tmp_path, lateral_of_t):
+    """The edge stop watching a car in a 2.8 m lane on a straight for 1.5 s, its pose (RTK) at
+    ``lateral_of_t(t)`` [m] right of the centre: (why it brakes or None, why pp-vision would hand over or None)."""
+    from hybridtrack.trackers.localization import Pose
+
+    sc = _road(tmp_path, "narrow-straight", [{"type": "straight", "length": 200}], 40, width=2.8)
+    hybrid = Hybrid(V, sc.hdmap, IMPROVED)
+    hybrid.trackers["pp-gps"].reset(0.0, 50.0)
+    obs = SimpleNamespace(t=0.0)
+    for k in range(31):
+        obs.t = 0.05 * k
+        x, y, yaw = sc.hdmap.pose_at(50.0 + 11.0 * obs.t, lateral=-lateral_of_t(obs.t))
+        hybrid._watch_edge(obs, Pose(x, y, yaw, 11.0), False)
+    braking = hybrid._edge[1] if hybrid._edge is not None and obs.t <= hybrid._edge[0] else None
+    near = hybrid._near[1] if hybrid._near is not None and obs.t <= hybrid._near[0] else None
+    return braking, near
+
+
+def test_the_edge_stop_brakes_a_car_closing_in_on_a_limit_not_one_holding_its_distance(tmp_path):
+    room_on_route = (2.8 - V.width) / 2  # the footprint's room to either line, centred
+    steady = room_on_route - 0.1  # 0.1 m from the right line: inside the 0.15 m margin, not closing
+    braking, near = _edge_watch(tmp_path, lambda t: steady)
+    assert braking is None and "right limit 0.10 m away" in near  # pp-vision would hand over to Stanley
+    braking, near = _edge_watch(tmp_path, lambda t: steady - 0.3 + 0.2 * t)  # 0.2 m/s towards the line
+    assert "right limit 0.10 m away, crossing in 0.5 s" in braking and near
+    braking, _ = _edge_watch(tmp_path, lambda t: room_on_route - 0.04)  # steady, but under a third of the margin
+    assert "right limit 0.04 m away" in braking
+    braking, near = _edge_watch(tmp_path, lambda t: 0.0)  # centred
+    assert braking is None and near is None
 
 
 def test_the_lane_measurement_sees_a_heading_error_without_a_lateral_one(tmp_path):
@@ -490,3 +523,38 @@ def test_dead_reckoning_takes_a_non_finite_yaw_rate_as_no_imu_sample(tmp_path):
         dr.update(bad, False, False)
         with pytest.raises(ObservationError, match="no fresh IMU sample"):
             dr.pose(bad)
+
+
+def _float_drive(tmp_path, float_error):
+    """A filter (float fixes on) that dead-reckons 30 s at 10 m/s on a straight with its IMU 0.3 deg
+    off, RTK float all the while, the float fixes ``float_error(t)`` [m] left of the truth: its error
+    across the road at the end, and how many float fixes corrected it."""
+    from dataclasses import replace as _replace
+
+    from hybridtrack.trackers.localization import DeadReckoningParams
+
+    sc = _straight_map(tmp_path)
+    r = sc.hdmap.route
+    x0, y0, yaw = float(r.x[0]), float(r.y[0]), float(r.yaw[0])
+    dr = DeadReckoning(sc.hdmap, V.gnss_x, sc.utm_zone, V.rear_slip_gain,
+                       params=_replace(DeadReckoningParams(), weak_fixes=True, float_fixes=True))
+    dr.update(_obs(0.0, x0, y0, yaw, 10.0), True, False)
+    used, t, rng = 0, 0.0, np.random.default_rng(0)
+    while t < 30.0:
+        t = round(t + 0.1, 6)
+        x, y = x0 + 10 * t * math.cos(yaw), y0 + 10 * t * math.sin(yaw)
+        off = float_error(t) + rng.normal(0.0, 0.1)
+        obs = _obs(t, x - off * math.sin(yaw), y + off * math.cos(yaw), yaw, 10.0, imu_yaw=yaw + math.radians(0.3))
+        obs = Observation(t=t, speed=10.0, gnss=GnssFix(**{**obs.gnss.__dict__, "quality": 5, "hdop": 1.0}),
+                          imu=obs.imu)
+        before = dr._float_t
+        dr.update(obs, False, False)
+        used += dr._float_t != before
+    return -(dr.z[0] - x) * math.sin(yaw) + (dr.z[1] - y) * math.cos(yaw), used
+
+
+def test_dead_reckoning_takes_a_converged_rtk_float_not_a_drifting_one(tmp_path):
+    error, used = _float_drive(tmp_path, lambda t: 0.0)  # converged: scattered about the truth
+    assert used >= 20 and abs(error) < 0.3  # without it: 300 m at 0.3 deg is 1.6 m
+    error, used = _float_drive(tmp_path, lambda t: 0.2 * t)  # drifting at 0.2 m/s: never taken
+    assert used == 0 and error > 1.0
