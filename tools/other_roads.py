@@ -35,6 +35,8 @@ import yaml
 
 from hybridtrack.roads.generate import check_drivable
 
+CURVATURE_RATE = 18.0 * 12.0  # [m^2] metres of clothoid per 1/m of curvature change: 0 to R 18 m over 12 m
+
 
 def _r(x: float) -> float:
     return round(float(x), 3)
@@ -59,15 +61,14 @@ def draw(seed: int) -> dict:
             k1 = 0.0
         else:
             k1 = float(rng.choice([-1.0, 1.0])) / math.exp(u(math.log(18.0), math.log(600.0)))
-        # a change of curvature over the piece that a driver can follow: at most 1/(R*15 m) per metre
-        length = max(length, abs(k1 - k) / (1.0 / (18.0 * 12.0)))
+        length = max(length, abs(k1 - k) * CURVATURE_RATE)  # a change of curvature a driver can follow
         segs.append({"type": "clothoid", "length": _r(length), "curvature_start": round(k, 6),
                      "curvature_end": round(k1, 6)})
         s += segs[-1]["length"]
         k = k1
         ks.append((s, k))
     if k != 0.0:
-        length = max(20.0, abs(k) * 18.0 * 12.0)
+        length = max(20.0, abs(k) * CURVATURE_RATE)
         segs.append({"type": "clothoid", "length": _r(length), "curvature_start": round(k, 6), "curvature_end": 0.0})
         s += segs[-1]["length"]
         ks.append((s, 0.0))
@@ -77,7 +78,9 @@ def draw(seed: int) -> dict:
     total = s
 
     grid = np.arange(0.0, total, 1.0)
-    kk = np.abs(np.interp(grid, [a for a, _ in ks], [b for _, b in ks]))
+    knot_s, knot_k = np.array(ks).T
+    curvature = np.interp(grid, knot_s, knot_k)
+    kk = np.abs(curvature)
     # speed: the lowest curve speed within braking distance ahead (1.5 m/s^2 from the cap), 5 km/h steps
     v_cap = cap / 3.6
     brake = int(v_cap ** 2 / (2 * 1.5)) + 10
@@ -125,7 +128,7 @@ def draw(seed: int) -> dict:
         if az is None or not free(bank, *az):
             continue
         i = int(np.clip((az[0] + az[1]) / 2, 0, len(grid) - 1))
-        sign = np.sign(np.interp(grid[i], [a for a, _ in ks], [b for _, b in ks])) or 1.0
+        sign = np.sign(curvature[i]) or 1.0
         bank.append({"from": az[0], "to": az[1], "deg": round(float(sign) * u(1.0, 6.0), 2)})
 
     data = {

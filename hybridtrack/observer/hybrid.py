@@ -36,7 +36,7 @@ from hybridtrack.maps.hdmap import HDMap
 from hybridtrack.observer.preview import TRACKERS, PreviewParams, cached_preview
 from hybridtrack.observer.reliability import gps_reliable, lane_reliable
 from hybridtrack.trackers.base import Observation, SteeringCommand, require_map
-from hybridtrack.trackers.localization import DeadReckoning, DeadReckoningParams, gnss_pose, map_lateral_ahead
+from hybridtrack.trackers.localization import DeadReckoning, DeadReckoningParams, gnss_pose, map_lateral_ahead, trends
 from hybridtrack.trackers.pp_plus import PurePursuitPlusGps, PurePursuitPlusVision
 from hybridtrack.trackers.pure_pursuit import PP_VISION, PurePursuitGps, PurePursuitVision
 from hybridtrack.trackers.stanley import StanleyGps
@@ -403,11 +403,7 @@ class Hybrid:
     def _closing_speed(self) -> float:
         """[m/s] how fast the footprint's room shrinks: the least-squares slope over ``EDGE_WINDOW``
         (0 with fewer than three samples)."""
-        if len(self._rooms) < 3:
-            return 0.0
-        t, r = np.array(self._rooms).T
-        t = t - t.mean()
-        return float(-(t @ (r - r.mean())) / max(float(t @ t), 1e-12))
+        return -trends(self._rooms)[0] if len(self._rooms) >= 3 else 0.0
 
     def _edge_room(self, obs: Observation, fix, dr_ok: bool) -> tuple[float, float, str] | None:
         """(room [m] the car's footprint keeps to the nearer limit of its lane, the margin, that

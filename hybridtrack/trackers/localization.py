@@ -92,6 +92,15 @@ def map_lateral_ahead(hdmap, i: int, x: float, y: float, yaw: float, at: float) 
     return ahead, left + (at - ahead) * math.tan(float(r.yaw[i]) - yaw)
 
 
+def trends(samples) -> list[float]:
+    """The least-squares slopes of each value of samples (t, v1, v2, ...) against t: how fast each
+    moves [unit/s] over them."""
+    t, *values = np.array(samples).T
+    t = t - t.mean()
+    tt = max(float(t @ t), 1e-12)
+    return [float(t @ (v - v.mean())) / tt for v in values]
+
+
 def follow(hdmap, x: float, y: float, s_hint: float | None, window: float = 8.0):
     """The map match of (x, y) followed from ``s_hint`` (so that a road crossing itself keeps the
     car on its branch), or matched afresh over the whole route when the followed one is more than
@@ -446,10 +455,7 @@ class DeadReckoning:
             floats.popleft()
         if obs.t - floats[0][0] < 0.9 * p.float_window or obs.t - self._float_t < p.float_period:
             return
-        t, x, y = np.array(floats).T
-        t = t - t.mean()
-        tt = max(float(t @ t), 1e-12)
-        if max(abs(float(t @ (x - x.mean()))), abs(float(t @ (y - y.mean())))) / tt > p.float_steady:
+        if max(abs(v) for v in trends(floats)) > p.float_steady:
             return
         self._float_t, self._aided_t = obs.t, obs.t
         self._position_measurement(fix, (p.float_sigma * g.hdop / p.nominal_hdop) ** 2)

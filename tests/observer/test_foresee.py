@@ -545,8 +545,7 @@ def _float_drive(tmp_path, float_error):
         x, y = x0 + 10 * t * math.cos(yaw), y0 + 10 * t * math.sin(yaw)
         off = float_error(t) + rng.normal(0.0, 0.1)
         obs = _obs(t, x - off * math.sin(yaw), y + off * math.cos(yaw), yaw, 10.0, imu_yaw=yaw + math.radians(0.3))
-        obs = Observation(t=t, speed=10.0, gnss=GnssFix(**{**obs.gnss.__dict__, "quality": 5, "hdop": 1.0}),
-                          imu=obs.imu)
+        obs = _replace(obs, gnss=_replace(obs.gnss, quality=5, hdop=1.0))  # RTK float
         before = dr._float_t
         dr.update(obs, False, False)
         used += dr._float_t != before
