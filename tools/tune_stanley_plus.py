@@ -1,14 +1,17 @@
 """Repeatable tuning of ``stanley-plus`` on generated roads nobody reports on (road seeds below 1000).
 
-    python tools/tune_stanley_plus.py TUNING_ROADS [--every K] [--json out/tune_stanley_plus.json]
+    python tools/tune_stanley_plus.py TUNING_ROADS {gains,preview} [--every K] [--json out/tune_stanley_plus.json]
 
 TUNING_ROADS: a folder of generated roads (docs/observer.md: ``roads generate --seed 0`` with
 ``--n 60`` mixed, ``--n 30`` urban and ``--n 30`` rural); ``--every K`` takes every K-th file.
-Each candidate of a small grid around the physical defaults (the prediction time, the yaw-rate
-damping, the cross-track gain) drives every road with noise seed 0 against the reference driver
-there; the candidate that completes the most drives wins, ties broken by the smallest mean
-RMSE(steer) over the drives every candidate completes. Prints one row per candidate. The
-built-in scenes are not used: they are what the result is reported on (docs/trackers.md).
+Each candidate of a small grid around the physical defaults drives every road with noise seed 0
+against the reference driver there; the candidate that completes the most drives wins, ties
+broken by the smallest mean RMSE(steer) over the drives every candidate completes. Prints one
+row per candidate. The built-in scenes are not used: they are what the result is reported on
+(docs/trackers.md).
+
+Two stages: ``gains`` (the prediction time, the yaw-rate damping, the cross-track gain), then
+``preview`` with those gains (the kinematic feedforward's preview time and averaging window).
 """
 
 from __future__ import annotations
@@ -26,8 +29,13 @@ from hybridtrack.sim import simulate
 from hybridtrack.trackers.stanley_plus import StanleyPlusGps, StanleyPlusParams
 from hybridtrack.vehicle import IONIQ_ELECTRIC_2020 as CAR
 
-GRID = [StanleyPlusParams(delay=d, k_yaw=ky, k=k) for d in (0.0, 0.065, 0.13) for ky in (0.0, 0.05)
-        for k in (0.3, 0.5, 0.7)]
+GRIDS = {
+    "gains": [StanleyPlusParams(delay=d, k_yaw=ky, k=k, preview=None) for d in (0.0, 0.065, 0.13)
+              for ky in (0.0, 0.05) for k in (0.3, 0.5, 0.7)],
+    "preview": [StanleyPlusParams(preview=None)] + [StanleyPlusParams(preview=pv, window=w)
+                                                    for pv in (0.25, 0.3, 0.35) for w in (0.2, 0.35)],
+}
+COLUMNS = {"gains": ("delay", "k_yaw", "k"), "preview": ("preview", "window")}
 
 
 def drives(path: str, make, grid) -> list[tuple[bool, float | None, float | None]]:
@@ -62,23 +70,24 @@ def tuning_args(doc: str, variants: list[str] | None = None) -> tuple[argparse.N
 
 
 def main() -> None:
-    args, files = tuning_args(__doc__)
-    results = run_grid(files, StanleyPlusGps, GRID)
+    args, files = tuning_args(__doc__, list(GRIDS))
+    grid, columns = GRIDS[args.variant], COLUMNS[args.variant]
+    results = run_grid(files, StanleyPlusGps, grid)
     common = [r for r in results if all(ok for ok, _, _ in r)]
     rows = []
-    for i, params in enumerate(GRID):
+    for i, params in enumerate(grid):
         done = sum(r[i][0] for r in results)
         steer = sum(r[i][1] for r in common) / len(common) if common else float("nan")
         rows.append({"params": asdict(params), "completed": done, "mean_rmse_steer_deg_common": steer})
-    best = max(range(len(GRID)), key=lambda i: (rows[i]["completed"], -rows[i]["mean_rmse_steer_deg_common"]))
+    best = max(range(len(grid)), key=lambda i: (rows[i]["completed"], -rows[i]["mean_rmse_steer_deg_common"]))
     print(f"{len(files)} roads, {len(common)} completed by every candidate")
-    print("| delay [s] | k_yaw [s] | k [1/s] | drives completed | mean RMSE(steer) where all complete [deg] |")
-    print("|---|---|---|---|---|")
+    print("| " + " | ".join(columns) + " | drives completed | mean RMSE(steer) where all complete [deg] |")
+    print("|---" * (len(columns) + 2) + "|")
     for i, row in enumerate(rows):
         p = row["params"]
         mark = "**" if i == best else ""
-        print(f"| {mark}{p['delay']}{mark} | {p['k_yaw']} | {p['k']} | {row['completed']} | "
-              f"{row['mean_rmse_steer_deg_common']:.4f} |")
+        cells = [f"{mark}{p[columns[0]]}{mark}"] + [str(p[c]) for c in columns[1:]]
+        print(f"| {' | '.join(cells)} | {row['completed']} | {row['mean_rmse_steer_deg_common']:.4f} |")
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps({"roads": files, "rows": rows, "best": rows[best]}, indent=1))

@@ -73,13 +73,53 @@ def test_the_delay_compensation_turns_in_before_a_curve(circle):
     assert ahead > now + math.radians(0.5)
 
 
-def test_closed_loop_it_tracks_the_roundabout_tighter_than_stanley_gps():
+def test_the_preview_changes_nothing_on_one_arc(circle):
+    hd = circle.hdmap
+    v = 30 / 3.6
+    s = 60.0 + RADIUS * math.radians(80)
+    rows, lo, x, y, yaw = _on_circle(hd, s)
+    on, off = (StanleyPlusGps(CAR, hd, StanleyPlusParams(preview=pv)).steer_window(
+        rows, lo, lo + 30, x, y, yaw, v, v / RADIUS, s) for pv in (0.35, None))
+    assert on == pytest.approx(off, abs=math.radians(0.01))
+
+
+def test_the_preview_swings_the_steering_before_a_reversal_of_curvature():
+    """A right arc straight into a left one (a roundabout's entry into its ring), the rear axle on
+    the path 1 m before the reversal: the heading term alone (the path's turn over the wheelbase)
+    has swung less than half way to the left arc's kinematic angle atan(L / R), the previewed
+    one (0.35 s ahead: 0.04-0.88 m past the reversal) most of the way."""
+    radius = 15.0
+    sc = roads.road("reversal", [{"type": "straight", "length": 40},
+                                 {"type": "arc", "radius": radius, "angle_deg": 60, "turn": "right"},
+                                 {"type": "arc", "radius": radius, "angle_deg": 60, "turn": "left"},
+                                 {"type": "straight", "length": 40}], kmh=15)
+    hd = sc.hdmap
+    v = 15 / 3.6
+    s = 40.0 + radius * math.radians(60) - 1.0
+    rows, lo, x, y, yaw = _on_circle(hd, s)
+    on, off = (StanleyPlusGps(CAR, hd, StanleyPlusParams(preview=pv, k_yaw=0.0)).steer_window(
+        rows, lo, lo + 30, x, y, yaw, v, -v / radius, s) for pv in (0.35, None))
+    left = math.atan(CAR.wheelbase / radius)
+    assert off < 0.5 * left  # the front axle 1.7 m into the left arc, the rear 1 m before it
+    assert on > 0.7 * left and on - off > 0.5 * left
+
+
+def test_preview_and_window_are_non_negative_times():
+    with pytest.raises(ValueError, match="preview"):
+        StanleyPlusParams(preview=-0.1)
+    with pytest.raises(ValueError, match="window"):
+        StanleyPlusParams(window=float("nan"))
+
+
+def test_closed_loop_it_tracks_the_roundabout_tighter_and_smoother_than_stanley_gps():
+    """Issue 16's target at the roundabout: RMSE(steer) at most 0.6 x stanley-gps's (the preview
+    of the swings between its arcs), RMSE lateral not above it."""
     ref = simulate("roundabout", "reference", 0)
     plus = summarize(simulate("roundabout", "stanley-plus", 0), ref)
     paper = summarize(simulate("roundabout", "stanley-gps", 0), ref)
     assert plus["success"] and paper["success"]
     assert plus["rmse_lateral_m"] < 0.5 * paper["rmse_lateral_m"]
-    assert plus["rmse_steer_deg"] < paper["rmse_steer_deg"]
+    assert plus["rmse_steer_deg"] < 0.6 * paper["rmse_steer_deg"]
 
 
 def test_it_refuses_a_non_finite_yaw_rate(circle):
