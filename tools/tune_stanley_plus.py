@@ -1,6 +1,6 @@
 """Repeatable tuning of ``stanley-plus`` on generated roads nobody reports on (road seeds below 1000).
 
-    python tools/tune_stanley_plus.py TUNING_ROADS {gains,preview} [--every K] [--json out/tune_stanley_plus.json]
+    python tools/tune_stanley_plus.py TUNING_ROADS {gains,preview,gains-with-preview} [--every K] [--json PATH]
 
 TUNING_ROADS: a folder of generated roads (docs/observer.md: ``roads generate --seed 0`` with
 ``--n 60`` mixed, ``--n 30`` urban and ``--n 30`` rural); ``--every K`` takes every K-th file.
@@ -11,7 +11,8 @@ row per candidate. The built-in scenes are not used: they are what the result is
 (docs/trackers.md).
 
 Two stages: ``gains`` (the prediction time, the yaw-rate damping, the cross-track gain), then
-``preview`` with those gains (the kinematic feedforward's preview time and averaging window).
+``preview`` with those gains (the kinematic feedforward's preview time and averaging window);
+``gains-with-preview`` checks the first stage again with the preview on.
 """
 
 from __future__ import annotations
@@ -34,8 +35,11 @@ GRIDS = {
               for ky in (0.0, 0.05) for k in (0.3, 0.5, 0.7)],
     "preview": [StanleyPlusParams(preview=None)] + [StanleyPlusParams(preview=pv, window=w)
                                                     for pv in (0.25, 0.3, 0.35) for w in (0.2, 0.35)],
+    "gains-with-preview": [StanleyPlusParams(delay=d, k_yaw=ky, k=k) for d in (0.0, 0.065, 0.13)
+                           for ky in (0.0, 0.05) for k in (0.3, 0.5, 0.7)],  # the gains again, the preview on
 }
-COLUMNS = {"gains": ("delay", "k_yaw", "k"), "preview": ("preview", "window")}
+COLUMNS = {"gains": ("delay", "k_yaw", "k"), "preview": ("preview", "window"),
+           "gains-with-preview": ("delay", "k_yaw", "k")}
 
 
 def drives(path: str, make, grid) -> list[tuple[bool, float | None, float | None]]:

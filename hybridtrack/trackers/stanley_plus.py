@@ -19,18 +19,20 @@ at the pose predicted ``delay`` ahead (the actuator's dead time and lag), where
 - delay: the pose is carried on by the measured speed and yaw rate over the steering's dead
   time plus its lag, so the command is the one the car needs when it takes effect;
 - preview (beyond Hoffmann): psi_e holds the kinematic steering L kappa only once the front axle
-  has turned with the path (it is the path's turn over the wheelbase, psi_path(s + L) -
-  psi_path(s), plus the rear axle's heading error), so at a step of curvature, between two arcs
-  of a roundabout, the command follows the front axle through the step and the rate-limited
-  steering swings late. That turn is replaced by atan(L kappa) averaged over ``window`` around
-  the station the rear axle reaches ``preview`` ahead; on one arc the two are equal.
+  has turned with the path (it is the path's turn from the rear axle's station to the front
+  axle's nearest point, psi_path(front) - psi_path(s), plus the rear axle's heading error), so
+  at a step of curvature, between two arcs of a roundabout, the command follows the front axle
+  through the step and the rate-limited steering swings late. That turn is replaced by
+  atan(L kappa) averaged over ``window`` around the station the rear axle reaches ``preview``
+  ahead; on one arc the two are equal (the front axle's nearest point lies atan(L kappa) round
+  the arc from the rear axle on it).
 
 The gains start from physical quantities (k = 1/s, the cross-track error's time constant 1 s;
 k_soft = 1 m/s; k_yaw = the steering's delay plus one control period, 0.18 s; delay = its dead
 time plus lag, 0.13 s) and were then tuned on generated roads below road seed 1000
 (``tools/tune_stanley_plus.py``, docs/trackers.md): k = 0.3/s, k_yaw = 0.05 s, no prediction;
 then, with those gains, preview 0.35 s (the actuator's dead time and lag, 0.13 s, plus about half
-the 0.7 s its rate limit needs to swing 20 deg between a roundabout's arcs) and window 0.2 s.
+the 0.7 s its rate limit needs to swing 20 deg between a roundabout's arcs) and window 0.35 s.
 """
 
 from __future__ import annotations
@@ -41,7 +43,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from hybridtrack.errors import ObservationError
+from hybridtrack.errors import MapError, ObservationError
 from hybridtrack.trackers.base import Observation, SteeringCommand, require_map
 from hybridtrack.trackers.localization import N_WAYPOINTS, LocalizationParams, MapFollower
 from hybridtrack.trackers.spline import nearest_sample
@@ -61,7 +63,7 @@ class StanleyPlusParams:
     delay: float | None = 0.0  # [s] the pose is predicted this far ahead (None: dead time + lag)
     feedforward: bool = True  # the front tyres' slip angle, (K_us + g_r) v^2 kappa
     preview: float | None = 0.35  # [s] kinematic feedforward previewed this far (None: Hoffmann's heading term alone)
-    window: float = 0.2  # [s] the kinematic feedforward averaged over this time, centred on the preview
+    window: float = 0.35  # [s] the kinematic feedforward averaged over this time, centred on the preview
     step: float = 0.1  # [m] resampling of the map points
 
     def __post_init__(self):
@@ -101,6 +103,8 @@ class StanleyPlusGps(MapFollower):
         self._k_yaw = p.k_yaw if p.k_yaw is not None else (vehicle.steer_dead_time + vehicle.steer_lag
                                                            + 1.0 / p.rate_hz)
         kin = np.arctan(vehicle.wheelbase * hdmap.route.kappa)
+        if not np.isfinite(kin).all():
+            raise MapError(f"{self.name} needs a finite curvature along the map's route")
         self._kin_sum = np.concatenate([[0.0], np.cumsum(kin)])
         self._slip = (vehicle.understeer_gradient + vehicle.rear_slip_gain) if p.feedforward else 0.0
         self.reset()
@@ -140,12 +144,13 @@ class StanleyPlusGps(MapFollower):
         delta = (wrap_angle(path_yaw - yaw_p) + math.atan(p.k * e / (p.k_soft + max(v, 0.0)))
                  + self._slip * v * v * kappa - self._k_yaw * (yaw_rate - v * kappa))
         if p.preview is not None:
-            # the heading term steers L kappa only once the front axle has turned with the path, averaged over the
-            # wheelbase behind it; instead, the kinematic angle atan(L kappa) for the rear axle on the path, averaged
-            # over the window around the station it reaches in ``preview``: the swing between two arcs starts early
+            # psi_e is the path's turn from the rear axle's station to the front axle's nearest point (atan(L kappa)
+            # only once the front axle has turned with the path) plus the rear axle's heading error; that turn is
+            # replaced by the kinematic angle atan(L kappa) for the rear axle on the path, averaged over the window
+            # around the station it reaches in ``preview``: the swing between two arcs starts early
             s_r, ahead_m = station + ahead, v if v > 0.0 else 0.0
             route = hd.route
-            implicit = wrap_angle(float(route.yaw[hd.index(s_r + L)] - route.yaw[hd.index(s_r)]))
+            implicit = wrap_angle(path_yaw - float(route.yaw[hd.index(s_r)]))
             centre, half = s_r + ahead_m * p.preview, 0.5 * ahead_m * p.window
             i0, i1 = hd.index(centre - half), hd.index(centre + half)
             delta += float(self._kin_sum[i1 + 1] - self._kin_sum[i0]) / (i1 + 1 - i0) - implicit

@@ -73,14 +73,18 @@ def test_the_delay_compensation_turns_in_before_a_curve(circle):
     assert ahead > now + math.radians(0.5)
 
 
-def test_the_preview_changes_nothing_on_one_arc(circle):
-    hd = circle.hdmap
-    v = 30 / 3.6
-    s = 60.0 + RADIUS * math.radians(80)
+@pytest.mark.parametrize(("radius", "tol_deg"), [(40.0, 0.02), (6.0, 0.5)])
+def test_the_preview_changes_nothing_on_one_arc(radius, tol_deg):
+    """On one arc the heading term's turn of the path equals the kinematic angle it is replaced by,
+    atan(L kappa), up to the resampled path's own geometry (0.4 deg at a 6 m radius; taking it
+    as L kappa would be 1.5 deg off there)."""
+    hd = roads.bend("arc", radius, 170, before=60, kmh=10 if radius < 10 else 30).hdmap
+    v = (10 if radius < 10 else 30) / 3.6
+    s = float(hd.route.s[hd.index(60.0 + radius * math.radians(80))])
     rows, lo, x, y, yaw = _on_circle(hd, s)
     on, off = (StanleyPlusGps(CAR, hd, StanleyPlusParams(preview=pv)).steer_window(
-        rows, lo, lo + 30, x, y, yaw, v, v / RADIUS, s) for pv in (0.35, None))
-    assert on == pytest.approx(off, abs=math.radians(0.01))
+        rows, lo, lo + 30, x, y, yaw, v, v / radius, s) for pv in (0.35, None))
+    assert on == pytest.approx(off, abs=math.radians(tol_deg))
 
 
 def test_the_preview_swings_the_steering_before_a_reversal_of_curvature():
@@ -97,7 +101,7 @@ def test_the_preview_swings_the_steering_before_a_reversal_of_curvature():
     v = 15 / 3.6
     s = 40.0 + radius * math.radians(60) - 1.0
     rows, lo, x, y, yaw = _on_circle(hd, s)
-    on, off = (StanleyPlusGps(CAR, hd, StanleyPlusParams(preview=pv, k_yaw=0.0)).steer_window(
+    on, off = (StanleyPlusGps(CAR, hd, StanleyPlusParams(preview=pv, window=0.2, k_yaw=0.0)).steer_window(
         rows, lo, lo + 30, x, y, yaw, v, -v / radius, s) for pv in (0.35, None))
     left = math.atan(CAR.wheelbase / radius)
     assert off < 0.5 * left  # the front axle 1.7 m into the left arc, the rear 1 m before it
