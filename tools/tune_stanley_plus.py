@@ -30,16 +30,21 @@ from hybridtrack.sim import simulate
 from hybridtrack.trackers.stanley_plus import StanleyPlusGps, StanleyPlusParams
 from hybridtrack.vehicle import IONIQ_ELECTRIC_2020 as CAR
 
-GRIDS = {
-    "gains": [StanleyPlusParams(delay=d, k_yaw=ky, k=k, preview=None) for d in (0.0, 0.065, 0.13)
-              for ky in (0.0, 0.05) for k in (0.3, 0.5, 0.7)],
-    "preview": [StanleyPlusParams(preview=None)] + [StanleyPlusParams(preview=pv, window=w)
-                                                    for pv in (0.25, 0.3, 0.35) for w in (0.2, 0.35)],
-    "gains-with-preview": [StanleyPlusParams(delay=d, k_yaw=ky, k=k) for d in (0.0, 0.065, 0.13)
-                           for ky in (0.0, 0.05) for k in (0.3, 0.5, 0.7)],  # the gains again, the preview on
+GAINS = ("delay", "k_yaw", "k")
+PREVIEW = ("preview", "window")
+
+
+def _gains(preview: float | None) -> list[StanleyPlusParams]:
+    return [StanleyPlusParams(delay=d, k_yaw=ky, k=k, preview=preview) for d in (0.0, 0.065, 0.13)
+            for ky in (0.0, 0.05) for k in (0.3, 0.5, 0.7)]
+
+
+GRIDS = {  # stage: (its candidates, the columns that tell them apart)
+    "gains": (_gains(None), GAINS),
+    "preview": ([StanleyPlusParams(preview=None)] + [StanleyPlusParams(preview=pv, window=w)
+                                                     for pv in (0.25, 0.3, 0.35) for w in (0.2, 0.35)], PREVIEW),
+    "gains-with-preview": (_gains(StanleyPlusParams().preview), GAINS),  # the gains again, the preview on
 }
-COLUMNS = {"gains": ("delay", "k_yaw", "k"), "preview": ("preview", "window"),
-           "gains-with-preview": ("delay", "k_yaw", "k")}
 
 
 def drives(path: str, make, grid) -> list[tuple[bool, float | None, float | None]]:
@@ -75,7 +80,7 @@ def tuning_args(doc: str, variants: list[str] | None = None) -> tuple[argparse.N
 
 def main() -> None:
     args, files = tuning_args(__doc__, list(GRIDS))
-    grid, columns = GRIDS[args.variant], COLUMNS[args.variant]
+    grid, columns = GRIDS[args.variant]
     results = run_grid(files, StanleyPlusGps, grid)
     common = [r for r in results if all(ok for ok, _, _ in r)]
     rows = []

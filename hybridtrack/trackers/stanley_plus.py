@@ -148,10 +148,9 @@ class StanleyPlusGps(MapFollower):
             # only once the front axle has turned with the path) plus the rear axle's heading error; that turn is
             # replaced by the kinematic angle atan(L kappa) for the rear axle on the path, averaged over the window
             # around the station it reaches in ``preview``: the swing between two arcs starts early
-            s_r, ahead_m = station + ahead, v if v > 0.0 else 0.0
-            route = hd.route
-            implicit = wrap_angle(path_yaw - float(route.yaw[hd.index(s_r)]))
-            centre, half = s_r + ahead_m * p.preview, 0.5 * ahead_m * p.window
+            s_r, speed = station + ahead, v if v > 0.0 else 0.0
+            implicit = wrap_angle(path_yaw - float(hd.route.yaw[hd.index(s_r)]))
+            centre, half = s_r + speed * p.preview, 0.5 * speed * p.window
             i0, i1 = hd.index(centre - half), hd.index(centre + half)
             delta += float(self._kin_sum[i1 + 1] - self._kin_sum[i0]) / (i1 + 1 - i0) - implicit
         lim = veh.max_steer
