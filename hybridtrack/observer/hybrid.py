@@ -33,6 +33,7 @@ import numpy as np
 
 from hybridtrack.errors import HybridtrackError
 from hybridtrack.maps.hdmap import HDMap
+from hybridtrack.observer.actuator import ActuatorMonitor
 from hybridtrack.observer.preview import TRACKERS, PreviewParams, cached_preview
 from hybridtrack.observer.reliability import gps_reliable, lane_reliable
 from hybridtrack.trackers.base import Observation, SteeringCommand, require_map
@@ -72,6 +73,7 @@ class HybridParams:
     # limits (0: no check; faults)
     edge_recovery: bool = False  # with the edge stop, and RTK: pp-vision near a limit hands over to the GPS
     # Stanley (which steers on the fix's cross-track and heading error)
+    actuator_monitor: bool = False  # a derated steering (from the measured angle) caps the speed before swings
 
 
 PAPER = HybridParams()
@@ -79,7 +81,7 @@ IMPROVED = HybridParams(dwell=0.3, blend_time=0.1, bumpless=True, lane_debounce=
                         map_agreement=0.5, dead_reckoning=True, foresee=True, room_min=0.1, stanley="stanley-plus",
                         fix_check=True, minimal_risk_stop=True, course_aiding=True, yaw_check=True,
                         drift_aiding=True, dr_agreement=True, edge_stop=0.15, edge_recovery=True,
-                        gps_row="stanley-gps")
+                        gps_row="stanley-gps", actuator_monitor=True)
 EDGE_HOLD = 1.0  # [s] the edge stop brakes (and the edge recovery holds) this long after it was last called for
 EDGE_WINDOW = 1.0  # [s] the footprint's room over this last stretch gives its closing speed (a least-squares slope)
 EDGE_TLC = 2.0  # [s] near a limit, the edge stop brakes when the footprint is predicted to cross it this soon ...
@@ -250,6 +252,7 @@ class Hybrid:
         self._footprint = np.array(vehicle.footprint())
         ahead = PreviewParams(stanley=params.stanley, pure_pursuit=params.pure_pursuit)
         self.preview = cached_preview(hdmap, vehicle, ahead) if params.foresee else None
+        self.actuator = ActuatorMonitor(vehicle, hdmap) if params.actuator_monitor else None
         self.reset()
 
     def reset(self, steer: float = 0.0) -> None:
@@ -271,6 +274,9 @@ class Hybrid:
         self.signals: tuple[bool, bool, bool] | None = None
         if self.dr is not None:
             self.dr.reset()
+        if self.actuator is not None:
+            self.actuator.reset()
+        self._cycle_t: float | None = None  # when the last cycle ran (its command is obs.last_steer)
 
     def _run_all(self, obs: Observation, gps_ok: bool, lanes_reliable: bool) -> None:
         """Every tracker computes its command at its own rate from the same observation (with
@@ -301,6 +307,9 @@ class Hybrid:
         return self.trackers["pp-gps"].station
 
     def command(self, obs: Observation) -> SteeringCommand:
+        if self.actuator is not None:
+            self.actuator.update(obs.t, obs.steer_angle, obs.last_steer, self._cycle_t)
+            self._cycle_t = obs.t
         gps_ok = gps_reliable(obs.gnss, obs.t)
         eq7 = lane_reliable(obs.lanes)
         fix = None  # the GNSS pose now, computed once for the checks that need it
@@ -372,7 +381,10 @@ class Hybrid:
             # steer on as chosen, and brake (held a while: the footprint swings back and forth
             # across the margin as the car yaws): a minimal-risk stop tried before the lane is left
             return SteeringCommand(steer, source=wanted, reason=f"{why} edge: {self._edge[1]}", stop=True)
-        return SteeringCommand(steer, source=wanted, reason=why)
+        cap = self.actuator.cap(self.station, obs.speed) if self.actuator is not None else None
+        if cap is not None:
+            why += f" actuator: {self.actuator.rate:.2f} rad/s, speed capped to {cap:.1f} m/s"
+        return SteeringCommand(steer, source=wanted, reason=why, speed=cap)
 
     def _watch_edge(self, obs: Observation, fix, dr_ok: bool) -> None:
         """The edge stop and the edge recovery, from the footprint's room to the lane's limits

@@ -195,6 +195,7 @@ class Simulator:
         self.s_hint = st0.s
         self.success, self.failed_at, self.reason = True, None, None
         self.accel = 0.0
+        self.speed_cap: float | None = None  # [m/s] the driving tracker's speed cap, from its last command
         self.active = 0
         self.tick = 0
         self.ended = False
@@ -347,9 +348,9 @@ class Simulator:
                 continue
             if obs is None:  # one observation per tick, shared by every tracker that runs in it
                 obs = Observation(t=t, speed=wheel, gnss=self.latest_fix, imu=self.latest_imu,
-                                  lanes=self.latest_lanes, truth=state, last_steer=steer_cmd)
-                blind = Observation(t=t, speed=wheel, gnss=self.latest_fix, imu=self.latest_imu,
-                                    lanes=self.latest_lanes, truth=None, last_steer=steer_cmd)  # no privileged access
+                                  lanes=self.latest_lanes, truth=state, last_steer=steer_cmd, steer_angle=state.steer)
+                blind = Observation(t=t, speed=wheel, gnss=self.latest_fix, imu=self.latest_imu,  # no privileged access
+                                    lanes=self.latest_lanes, truth=None, last_steer=steer_cmd, steer_angle=state.steer)
             o = obs if "truth" in trk.needs else blind
             t0 = time.perf_counter_ns()
             if trk is driver:
@@ -370,6 +371,7 @@ class Simulator:
             if trk is driver:
                 self.control_t.append(t)
                 self.control_us.append(elapsed)
+                self.speed_cap = cmd.speed if cmd.ok else None
                 if cmd.ok and cmd.stop:  # the tracker's own minimal-risk stop: it steers, the car brakes
                     steer_cmd, self.last_ok_t = cmd.steer, t
                     safe = max(safe, SafeState.MINIMAL_RISK_STOP)
@@ -394,7 +396,7 @@ class Simulator:
             if state.v <= 0.05:
                 safe = SafeState.STOPPED
         else:
-            self.accel = self.speed_ctl.accel(proj.s, wheel)
+            self.accel = self.speed_ctl.accel(proj.s, wheel, self.speed_cap)
         self.steer_cmd, self.safe = steer_cmd, safe
         for tap in self.taps:
             tap.control(t, wheel, state, ran)
@@ -431,4 +433,6 @@ def safe_command(trk: Tracker, obs: Observation) -> SteeringCommand:
         raise PluginError(f"tracker {trk.name!r} returned {type(cmd).__name__}, not a SteeringCommand")
     if cmd.steer is not None and not math.isfinite(cmd.steer):
         return SteeringCommand(None, source=trk.name, reason="non-finite steering")
+    if cmd.speed is not None and not (math.isfinite(cmd.speed) and cmd.speed >= 0.0):
+        return cmd._replace(speed=None, reason=f"{cmd.reason} (speed cap {cmd.speed} ignored)".lstrip())
     return cmd

@@ -36,6 +36,7 @@ class Observation:
     lanes: object | None = None  # latest lane-pipeline output (see hybridtrack.lanes)
     truth: VehicleState | None = None  # privileged true state: only the reference driver reads it
     last_steer: float = 0.0  # [rad] the command sent in the previous cycle
+    steer_angle: float | None = None  # [rad] measured road-wheel angle (steering-angle sensor on the vehicle bus)
 
 
 class SteeringCommand(NamedTuple):  # a tuple: made every cycle, several times faster than a frozen dataclass
@@ -43,6 +44,7 @@ class SteeringCommand(NamedTuple):  # a tuple: made every cycle, several times f
     source: str = ""  # the tracker that produced it (the observer names the one it chose)
     reason: str = ""  # why there is no command, or why this tracker was chosen
     stop: bool = False  # a minimal-risk stop: steer with this, and bring the car to a standstill
+    speed: float | None = None  # [m/s] a speed cap the tracker asks for (None: the road's profile)
 
     @property
     def ok(self) -> bool:

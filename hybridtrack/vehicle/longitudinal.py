@@ -16,6 +16,7 @@ class SpeedControllerParams:
     max_brake: float = 2.5  # [m/s^2] comfortable
     preview_brake: float = 1.2  # [m/s^2] planned deceleration toward a lower limit ahead
     mrm_decel: float = 2.0  # [m/s^2] minimal-risk stop
+    cap_time: float = 0.2  # [s] a tracker's speed cap is closed on this fast (braking at most max_brake)
 
 
 class SpeedController:
@@ -34,9 +35,14 @@ class SpeedController:
         i, last = round(s / SAMPLE_SPACING), len(self._profile) - 1
         return self._profile[0 if i < 0 else last if i > last else i]
 
-    def accel(self, s: float, v: float) -> float:
-        a = (self.target(s) - v) / self.p.time_constant
-        return min(max(a, -self.p.max_brake), self.p.max_accel)
+    def accel(self, s: float, v: float, cap: float | None = None) -> float:
+        """The longitudinal command toward the profile at s, and below ``cap`` [m/s] (a tracker's
+        speed cap: it plans its own braking ahead, so it is followed closely) where one is asked for."""
+        p = self.p
+        a = (self.target(s) - v) / p.time_constant
+        if cap is not None:
+            a = min(a, (max(cap, 0.0) - v) / p.cap_time)
+        return min(max(a, -p.max_brake), p.max_accel)
 
     def stop_accel(self, v: float) -> float:
         """Minimal-risk stop: constant deceleration, softened over the last few cm/s."""

@@ -1,6 +1,7 @@
 """What each fault does to the measurements, and how a faulted run ends (in lane, safe stop, left the lane)."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -9,11 +10,13 @@ from hybridtrack.campaign.faults import outcome_of
 from hybridtrack.faults import Fault, FaultInjector
 from hybridtrack.geo import fix_to_utm
 from hybridtrack.lanes.pipeline import LaneResult
+from hybridtrack.maps.scenario import load_scenario
+from hybridtrack.observer.hybrid import IMPROVED, make_hybrid
 from hybridtrack.sensors.gnss import GnssConfig, SimulatedGnss
 from hybridtrack.sensors.imu import ImuSample
 from hybridtrack.sensors.nmea import NmeaReader
 from hybridtrack.sim.result import SafeState
-from hybridtrack.sim.simulator import OUTAGE, simulate
+from hybridtrack.sim.simulator import OUTAGE, Simulator, simulate
 from hybridtrack.vehicle import IONIQ_ELECTRIC_2020
 from hybridtrack.vehicle.actuator import SteeringActuator
 
@@ -122,8 +125,6 @@ def test_a_multipath_jump_believed_takes_pp_gps_out_of_its_lane_and_faults_from_
 
 
 def _drive(scene, tracker, faults, until=None):
-    from hybridtrack.sim.simulator import Simulator
-
     sim = Simulator(scene, tracker, 0, faults=faults)
     while sim.step() and (until is None or sim.tick * sim.cfg.dt < until):
         pass
@@ -182,12 +183,24 @@ def test_hybrid_follows_a_drifting_gyro_on_the_lane_and_with_weak_fixes():
     assert sim.success and _dr_error(sim) < 0.8
 
 
-def test_hybrid_brakes_before_its_footprint_leaves_the_lane_that_a_derated_steering_cannot_hold():
+def test_hybrid_slows_for_the_curve_a_derated_steering_cannot_take_at_speed_and_keeps_its_lane():
     # the shuttle's second steep curve with the steering rate at 35 %: even the reference driver,
-    # which knows the true state, leaves the lane there; the hybrid tries a minimal-risk stop first
+    # which knows the true state, leaves the lane there; the hybrid finds the derating from the
+    # measured steering angle and caps its speed for the swings ahead (without the monitor it
+    # could only try a minimal-risk stop)
     faults = [Fault("actuator_rate", 109.0, 6.0, 0.35)]
     reference = _drive("shuttle", "reference", faults, until=125.0)
     assert not reference.success
     sim = _drive("shuttle", "hybrid", faults, until=125.0)
-    assert sim.success or "(minimal_risk_stop)" in sim.reason  # braking when it left, if it did
-    assert SafeState.MINIMAL_RISK_STOP in set(sim.recorder.arrays()["safe"].tolist())
+    plain = _drive("shuttle", "hybrid", [], until=125.0)
+    assert sim.success
+    t, v = (plain.recorder.arrays()[k] for k in ("t", "v"))
+    faulted = sim.recorder.arrays()["v"]
+    window = (t >= 109.0) & (t <= 115.0)
+    assert faulted[window].min() < 0.8 * v[window].min()  # slowed while derated
+    assert SafeState.MINIMAL_RISK_STOP not in set(sim.recorder.arrays()["safe"].tolist())
+    unaware = Simulator("shuttle", make_hybrid(IONIQ_ELECTRIC_2020, load_scenario("shuttle").hdmap,
+                                               replace(IMPROVED, actuator_monitor=False)), 0, faults=faults)
+    while unaware.step() and unaware.tick * unaware.cfg.dt < 125.0:
+        pass
+    assert SafeState.MINIMAL_RISK_STOP in set(unaware.recorder.arrays()["safe"].tolist())

@@ -38,7 +38,9 @@ weird = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-1
 
 
 def _limits_ok(cmd) -> None:
-    """A command is either none (with a reason) or a finite road-wheel angle within the limit."""
+    """A command is either none (with a reason) or a finite road-wheel angle within the limit, and
+    any speed cap it asks for a finite, non-negative speed."""
+    assert cmd.speed is None or (math.isfinite(cmd.speed) and cmd.speed >= 0.0), cmd
     if cmd.steer is None:
         return
     assert math.isfinite(cmd.steer), cmd
@@ -264,8 +266,9 @@ def _observation(data, t: float, hd) -> Observation:
                                   stamp=t - data.draw(st.sampled_from([0.0, 0.03, 2.0])))
         lanes = res
     speed = data.draw(st.one_of(st.floats(0, 30), st.sampled_from([math.nan, -5.0, math.inf, 1e9])))
+    angle = data.draw(st.one_of(st.none(), st.floats(-0.7, 0.7), st.sampled_from([math.nan, math.inf, 1e300])))
     return Observation(t=t, speed=speed, gnss=gnss, imu=imu, lanes=lanes,
-                       last_steer=data.draw(st.one_of(st.floats(-0.6, 0.6), st.just(math.nan))))
+                       last_steer=data.draw(st.one_of(st.floats(-0.6, 0.6), st.just(math.nan))), steer_angle=angle)
 
 
 @SLOW

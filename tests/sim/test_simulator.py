@@ -82,6 +82,31 @@ def test_tracker_faults_become_no_command(bad):
     assert np.all(np.isfinite(r.steer_cmd))
 
 
+class Capped(Scripted):
+    """Straight ahead, asking for a speed cap ``cap(t)`` and recording the measured steering angle."""
+
+    def __init__(self, cap):
+        super().__init__("capped", lambda t: 0.0)
+        self.cap, self.angles = cap, []
+
+    def command(self, obs):
+        self.angles.append(obs.steer_angle)
+        return SteeringCommand(0.0, source=self.name, speed=self.cap(obs.t))
+
+
+def test_a_trackers_speed_cap_is_followed_and_a_bad_one_ignored():
+    free = simulate("straight", Scripted("free", lambda t: 0.0), seed=0)
+    capped = Capped(lambda t: 5.0 if t >= 5.0 else None)
+    r = simulate("straight", capped, seed=0)
+    assert np.allclose(r.v[r.t < 5.0], free.v[free.t < 5.0])  # no cap: the road's profile
+    late = r.t > 10.0
+    assert np.all(r.v[late] < 5.05) and free.v[free.t > 10.0].min() > 8.0  # braked to the cap and kept it
+    assert np.all(np.diff(r.v) / r.dt >= -2.5 - 1e-6)  # at most the controller's braking
+    assert all(a is not None and math.isfinite(a) for a in capped.angles)  # the steering-angle sensor
+    bad = simulate("straight", Capped(lambda t: math.nan if t >= 5.0 else -1.0), seed=0)
+    assert np.allclose(bad.v, free.v)  # a cap that is no speed is ignored
+
+
 def test_leaving_the_corridor_ends_the_run_where_it_happened():
     r = simulate("straight", Scripted("drifter", lambda t: 0.02), seed=0)
     assert not r.success

@@ -1,0 +1,82 @@
+"""The actuator monitor: a derated steering found from the measured angle, and the speed cap it
+calls for ahead of the route's steering swings (none on a straight, none without a derating)."""
+
+import math
+
+import pytest
+
+from hybridtrack.maps.scenario import load_scenario
+from hybridtrack.observer.actuator import ActuatorMonitor
+from hybridtrack.vehicle import IONIQ_ELECTRIC_2020 as CAR
+from hybridtrack.vehicle.actuator import SteeringActuator
+
+DT = 0.01  # [s] the actuator's tick
+CYCLE = 5  # ticks a control cycle (20 Hz)
+
+
+def _swing(monitor: ActuatorMonitor, factor: float, target: float = math.radians(20.0), seconds: float = 2.0):
+    """The simulator's actuator at ``factor`` of its rate limit, commanded from 0 to ``target`` at
+    t = 0.5 s, the monitor fed as the observer feeds it (angle now, last cycle's command)."""
+    act = SteeringActuator(CAR, DT)
+    act.degrade(0.0, factor)
+    delta, sent, sent_at = 0.0, 0.0, None
+    for k in range(int(seconds / DT)):
+        t = k * DT
+        if k % CYCLE == 0:
+            monitor.update(t, delta, sent, sent_at)
+            sent, sent_at = (target if t >= 0.5 else 0.0), t
+        act.push(sent)
+        delta += act.rate(delta) * DT
+    return delta
+
+
+@pytest.fixture(scope="module")
+def roundabout():
+    return load_scenario("roundabout").hdmap
+
+
+@pytest.mark.parametrize("factor", [0.3, 0.5])
+def test_a_derated_steering_is_found_in_a_swing_and_its_rate_estimated(roundabout, factor):
+    monitor = ActuatorMonitor(CAR, roundabout)
+    _swing(monitor, factor)
+    assert monitor.derated
+    assert monitor.rate == pytest.approx(factor * CAR.max_steer_rate, rel=0.02)
+
+
+def test_the_nominal_steering_and_small_steps_are_not_a_derating(roundabout):
+    monitor = ActuatorMonitor(CAR, roundabout)
+    _swing(monitor, 1.0)  # a 20 deg swing at the full rate
+    assert not monitor.derated and monitor.rate == CAR.max_steer_rate
+    slow = ActuatorMonitor(CAR, roundabout)
+    _swing(slow, 0.3, target=math.radians(2.0))  # a 2 deg step never reaches even the derated limit
+    assert not slow.derated
+
+
+def test_the_nominal_rate_seen_again_ends_the_derating(roundabout):
+    monitor = ActuatorMonitor(CAR, roundabout)
+    _swing(monitor, 0.3)
+    assert monitor.derated
+    _swing(monitor, 1.0, target=math.radians(-20.0))
+    assert not monitor.derated
+
+
+def test_without_a_measured_angle_nothing_is_learned(roundabout):
+    monitor = ActuatorMonitor(CAR, roundabout)
+    for k in range(40):
+        monitor.update(0.05 * k, None, 0.3, 0.05 * (k - 1) if k else None)
+    assert not monitor.derated and monitor.cap(10.0, 5.0) is None
+
+
+def test_the_cap_slows_the_car_ahead_of_a_swing_and_not_on_a_straight(roundabout):
+    monitor = ActuatorMonitor(CAR, roundabout)
+    _swing(monitor, 0.3)
+    need = monitor.need
+    swing = int(need.argmax())  # the steepest change of the kinematic steering on the route
+    s_swing = swing * 0.1
+    at = monitor.cap(s_swing, 4.2)
+    assert at == pytest.approx(max(monitor.rate / need[swing], monitor.p.floor), rel=0.05)
+    before = monitor.cap(s_swing - 5.0, 4.2)
+    assert at < before < math.sqrt(at * at + 2.0 * monitor.p.brake * 5.0) + 1e-9  # braking toward it
+    straight = ActuatorMonitor(CAR, load_scenario("straight").hdmap)
+    _swing(straight, 0.3)
+    assert straight.derated and straight.cap(100.0, 11.0) is None  # no turning needed: no cap
