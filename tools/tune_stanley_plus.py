@@ -1,6 +1,6 @@
 """Repeatable tuning of ``stanley-plus`` on generated roads nobody reports on (road seeds below 1000).
 
-    python tools/tune_stanley_plus.py TUNING_ROADS {gains,preview,gains-with-preview} [--every K] [--json PATH]
+    python tools/tune_stanley_plus.py TUNING_ROADS {gains,preview,gains-with-preview,lateral} [--every K] [--json PATH]
 
 TUNING_ROADS: a folder of generated roads (docs/observer.md: ``roads generate --seed 0`` with
 ``--n 60`` mixed, ``--n 30`` urban and ``--n 30`` rural); ``--every K`` takes every K-th file.
@@ -12,7 +12,11 @@ row per candidate. The built-in scenes are not used: they are what the result is
 
 Two stages: ``gains`` (the prediction time, the yaw-rate damping, the cross-track gain), then
 ``preview`` with those gains (the kinematic feedforward's preview time and averaging window);
-``gains-with-preview`` checks the first stage again with the preview on.
+``gains-with-preview`` checks the first stage again with the preview on. ``lateral`` weighs issue
+16's targets as they are set, against ``stanley-gps`` where it completes: it drives ``stanley-gps``
+too, and among the candidates that complete the most of the drives ``stanley-gps`` completes, those
+whose mean RMSE lateral over the drives every candidate and ``stanley-gps`` complete is within 1.1
+x ``stanley-gps``'s win by RMSE(steer) there (the one closest to that bound where none is within it).
 """
 
 from __future__ import annotations
@@ -27,11 +31,14 @@ from pathlib import Path
 from hybridtrack.maps.scenario import load_scenario
 from hybridtrack.metrics import summarize
 from hybridtrack.sim import simulate
+from hybridtrack.trackers.stanley import StanleyGps
 from hybridtrack.trackers.stanley_plus import StanleyPlusGps, StanleyPlusParams
 from hybridtrack.vehicle import IONIQ_ELECTRIC_2020 as CAR
 
 GAINS = ("delay", "k_yaw", "k")
 PREVIEW = ("preview", "window")
+LATERAL = ("k", "k_yaw")
+LATERAL_BOUND = 1.1  # issue 16: RMSE lateral at most 1.1 x stanley-gps's
 
 
 def _gains(preview: float | None) -> list[StanleyPlusParams]:
@@ -44,6 +51,7 @@ GRIDS = {  # stage: (its candidates, the columns that tell them apart)
     "preview": ([StanleyPlusParams(preview=None)] + [StanleyPlusParams(preview=pv, window=w)
                                                      for pv in (0.25, 0.3, 0.35) for w in (0.2, 0.35)], PREVIEW),
     "gains-with-preview": (_gains(StanleyPlusParams().preview), GAINS),  # the gains again, the preview on
+    "lateral": ([StanleyPlusParams(k=k, k_yaw=ky) for k in (0.3, 0.5, 0.7, 1.0) for ky in (0.05, 0.1)], LATERAL),
 }
 
 
@@ -78,25 +86,47 @@ def tuning_args(doc: str, variants: list[str] | None = None) -> tuple[argparse.N
     return args, sorted(str(p) for p in args.roads.glob("*.yaml"))[:: max(1, args.every)]
 
 
+def make(vehicle, hdmap, params: StanleyPlusParams | None):
+    return StanleyGps(vehicle, hdmap) if params is None else StanleyPlusGps(vehicle, hdmap, params)
+
+
 def main() -> None:
     args, files = tuning_args(__doc__, list(GRIDS))
     grid, columns = GRIDS[args.variant]
-    results = run_grid(files, StanleyPlusGps, grid)
+    lateral = args.variant == "lateral"
+    results = run_grid(files, make, grid + [None] if lateral else grid)
     common = [r for r in results if all(ok for ok, _, _ in r)]
     rows = []
-    for i, params in enumerate(grid):
-        done = sum(r[i][0] for r in results)
-        steer = sum(r[i][1] for r in common) / len(common) if common else float("nan")
-        rows.append({"params": asdict(params), "completed": done, "mean_rmse_steer_deg_common": steer})
-    best = max(range(len(grid)), key=lambda i: (rows[i]["completed"], -rows[i]["mean_rmse_steer_deg_common"]))
-    print(f"{len(files)} roads, {len(common)} completed by every candidate")
-    print("| " + " | ".join(columns) + " | drives completed | mean RMSE(steer) where all complete [deg] |")
-    print("|---" * (len(columns) + 2) + "|")
+    for i, params in enumerate(grid + [None] if lateral else grid):
+        steer, lat = (sum(r[i][k] for r in common) / len(common) if common else float("nan") for k in (1, 2))
+        rows.append({"params": asdict(params) if params else "stanley-gps", "completed": sum(r[i][0] for r in results),
+                     "completed_of_stanley": sum(r[i][0] and r[-1][0] for r in results) if lateral else None,
+                     "mean_rmse_steer_deg_common": steer, "mean_rmse_lateral_m_common": lat})
+    order = range(len(grid))
+    if lateral:
+        base = rows.pop()
+        bound = LATERAL_BOUND * base["mean_rmse_lateral_m_common"]
+        best = max(order, key=lambda i: (rows[i]["completed_of_stanley"],
+                                         rows[i]["mean_rmse_lateral_m_common"] <= bound,
+                                         -max(rows[i]["mean_rmse_lateral_m_common"], bound),
+                                         -rows[i]["mean_rmse_steer_deg_common"]))
+    else:
+        best = max(order, key=lambda i: (rows[i]["completed"], -rows[i]["mean_rmse_steer_deg_common"]))
+    print(f"{len(files)} roads, {len(common)} completed by every candidate" + (" and stanley-gps" if lateral else ""))
+    done = "drives completed" + (" (of stanley-gps's)" if lateral else "")
+    print("| " + " | ".join(columns) + f" | {done} | mean RMSE(steer) where all complete [deg] "
+          "| mean RMSE lateral there [m] |")
+    print("|---" * (len(columns) + 3) + "|")
+    if lateral:
+        print(f"| stanley-gps{' |' * len(columns)} {base['completed']} | {base['mean_rmse_steer_deg_common']:.4f} "
+              f"| {base['mean_rmse_lateral_m_common']:.4f} (bound {bound:.4f}) |")
     for i, row in enumerate(rows):
         p = row["params"]
         mark = "**" if i == best else ""
         cells = [f"{mark}{p[columns[0]]}{mark}"] + [str(p[c]) for c in columns[1:]]
-        print(f"| {' | '.join(cells)} | {row['completed']} | {row['mean_rmse_steer_deg_common']:.4f} |")
+        of = f" ({row['completed_of_stanley']})" if lateral else ""
+        print(f"| {' | '.join(cells)} | {row['completed']}{of} | {row['mean_rmse_steer_deg_common']:.4f} "
+              f"| {row['mean_rmse_lateral_m_common']:.4f} |")
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps({"roads": files, "rows": rows, "best": rows[best]}, indent=1))
