@@ -16,7 +16,8 @@ Two stages: ``gains`` (the prediction time, the yaw-rate damping, the cross-trac
 16's targets as they are set, against ``stanley-gps`` where it completes: it drives ``stanley-gps``
 too, and among the candidates that complete the most of the drives ``stanley-gps`` completes, those
 whose mean RMSE lateral over the drives every candidate and ``stanley-gps`` complete is within 1.1
-x ``stanley-gps``'s win by RMSE(steer) there (the one closest to that bound where none is within it).
+x ``stanley-gps``'s are kept, and among them the lowest RMSE(steer) there wins (the one closest to
+that bound where none is within it).
 """
 
 from __future__ import annotations
@@ -94,10 +95,11 @@ def main() -> None:
     args, files = tuning_args(__doc__, list(GRIDS))
     grid, columns = GRIDS[args.variant]
     lateral = args.variant == "lateral"
-    results = run_grid(files, make, grid + [None] if lateral else grid)
+    driven = grid + [None] if lateral else grid  # None: stanley-gps, the lateral stage's yardstick
+    results = run_grid(files, make, driven)
     common = [r for r in results if all(ok for ok, _, _ in r)]
     rows = []
-    for i, params in enumerate(grid + [None] if lateral else grid):
+    for i, params in enumerate(driven):
         steer, lat = (sum(r[i][k] for r in common) / len(common) if common else float("nan") for k in (1, 2))
         rows.append({"params": asdict(params) if params else "stanley-gps", "completed": sum(r[i][0] for r in results),
                      "completed_of_stanley": sum(r[i][0] and r[-1][0] for r in results) if lateral else None,

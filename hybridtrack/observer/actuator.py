@@ -15,9 +15,14 @@ it shows the rate the actuator reaches:
   = 0.87 rad/s against 0.5), so the angle moves at the limit itself. Only then is the rate
   compared: smaller steps never reach the limit, whatever it is.
 - **Derated**, when it moves toward the command at less than ``derated`` of the nominal limit in
-  ``cycles`` such cycles in a row; the estimate is the rate seen last. It stays until a cycle of
-  the same kind shows the nominal rate again (the actuator cannot be tested between swings).
-- **The speed cap.** The route's kinematic steering atan(L kappa) changes by ``swing_need``
+  ``cycles`` such cycles in a row (cycles that do not reach the limit are skipped); the estimate
+  is the rate seen last, at least 5 % of the nominal. It stays until a cycle of the same kind
+  shows the nominal rate again (the actuator cannot be tested between swings). A cycle counts
+  only if one command was in force over all of it and the nominal actuator would still be at its
+  limit at its end, whatever the control rate and dead time. A longer dead time than the nominal
+  (faults ``actuator_delay``) reads as a slow actuator too: the wheels start late, the speed is
+  capped the same way, and the estimate is then not the rate.
+- **The speed cap.** The route's kinematic steering atan(L kappa) changes by ``need``
   [rad/m] over each ``swing`` metres; at speed v the wheels must turn at v times that. With the
   rate estimated, the speed there is capped to rate / need (never below ``floor``), and the cap is
   reached ahead of each such swing braking at ``brake``: the swing then takes the distance it
@@ -35,6 +40,7 @@ import numpy as np
 
 from hybridtrack.maps.geometry import SAMPLE_SPACING
 from hybridtrack.maps.hdmap import HDMap
+from hybridtrack.trackers.base import MAX_SPEED
 from hybridtrack.vehicle.params import VehicleParams
 
 
@@ -64,6 +70,9 @@ class ActuatorMonitor:
         self.p = p = params if params is not None else ActuatorMonitorParams()
         self.nominal = vehicle.max_steer_rate
         self.dead_time = vehicle.steer_dead_time
+        self.lag = vehicle.steer_lag
+        self.max_steer = vehicle.max_steer
+        self._index = hdmap.index
         kin = np.arctan(vehicle.wheelbase * hdmap.route.kappa)
         n = max(1, round(p.swing / SAMPLE_SPACING))
         change = np.abs(kin[n:] - kin[:-n]) / (n * SAMPLE_SPACING) if len(kin) > n else np.zeros(1)
@@ -97,7 +106,7 @@ class ActuatorMonitor:
         """One cycle: the measured road-wheel ``angle`` [rad] at t (None: no sensor, nothing
         learned), and the command ``sent`` at ``sent_at`` (the previous cycle's)."""
         if sent_at is not None and math.isfinite(sent):
-            self._sent.append((sent_at, sent))
+            self._sent.append((sent_at, min(max(sent, -self.max_steer), self.max_steer)))  # as the actuator clips it
         if angle is None or not math.isfinite(angle):
             self._prev = None
             return
@@ -105,11 +114,11 @@ class ActuatorMonitor:
         if prev is None or t <= prev[0]:
             return
         cmd = self._in_force(prev[0])
-        if cmd is None:
+        if cmd is None or self._in_force(t - 1e-3) != cmd:  # one command in force over the whole interval ...
             return
-        gap = cmd - prev[1]
-        if abs(gap) <= self.p.demand:
-            return
+        gap, left = cmd - prev[1], cmd - angle
+        if abs(gap) <= self.p.demand or left * gap <= 0.0 or abs(left) < self.nominal * self.lag:
+            return  # ... and the nominal actuator at its limit from start to end (its lag asks for more)
         rate = (angle - prev[1]) / (t - prev[0]) * math.copysign(1.0, gap)  # toward the command
         if not math.isfinite(rate):
             return
@@ -124,12 +133,12 @@ class ActuatorMonitor:
         """[m/s] the speed to keep now so that every swing ahead fits the rate estimated, braking
         to each at ``brake``; None while the actuator is not derated, without a station, or where no
         swing lies ahead."""
-        if not self.derated or station is None:
+        if not self.derated or station is None or not math.isfinite(station):
             return None
         p = self.p
-        v = max(speed, 0.0)
+        v = min(max(speed, 0.0), MAX_SPEED) if math.isfinite(speed) else MAX_SPEED
         reach = v * v / (2.0 * p.brake) + v + p.swing  # the swings that braking could still have to meet
-        i0 = min(max(round(station / SAMPLE_SPACING), 0), len(self.need) - 1)
+        i0 = self._index(station)
         i1 = min(i0 + max(1, math.ceil(reach / SAMPLE_SPACING)), len(self.need))
         need = self.need[i0:i1]
         with np.errstate(divide="ignore"):

@@ -382,7 +382,7 @@ class Hybrid:
             # across the margin as the car yaws): a minimal-risk stop tried before the lane is left
             return SteeringCommand(steer, source=wanted, reason=f"{why} edge: {self._edge[1]}", stop=True)
         cap = self.actuator.cap(self.station, obs.speed) if self.actuator is not None else None
-        if cap is not None:
+        if cap is not None and cap < obs.speed:
             why += f" actuator: {self.actuator.rate:.2f} rad/s, speed capped to {cap:.1f} m/s"
         return SteeringCommand(steer, source=wanted, reason=why, speed=cap)
 

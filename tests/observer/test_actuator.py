@@ -2,7 +2,9 @@
 calls for ahead of the route's steering swings (none on a straight, none without a derating)."""
 
 import math
+from dataclasses import replace
 
+import numpy as np
 import pytest
 
 from hybridtrack.maps.scenario import load_scenario
@@ -14,20 +16,27 @@ DT = 0.01  # [s] the actuator's tick
 CYCLE = 5  # ticks a control cycle (20 Hz)
 
 
-def _swing(monitor: ActuatorMonitor, factor: float, target: float = math.radians(20.0), seconds: float = 2.0):
-    """The simulator's actuator at ``factor`` of its rate limit, commanded from 0 to ``target`` at
-    t = 0.5 s, the monitor fed as the observer feeds it (angle now, last cycle's command)."""
-    act = SteeringActuator(CAR, DT)
+def _drive(monitor: ActuatorMonitor, factor: float, command, seconds: float, car=CAR, cycle: int = CYCLE):
+    """The simulator's actuator at ``factor`` of its rate limit, commanded ``command(t)`` every
+    ``cycle`` ticks, the monitor fed as the observer feeds it (angle now, last cycle's command)."""
+    act = SteeringActuator(car, DT)
     act.degrade(0.0, factor)
     delta, sent, sent_at = 0.0, 0.0, None
+    monitor.ever_derated = False
     for k in range(int(seconds / DT)):
         t = k * DT
-        if k % CYCLE == 0:
+        if k % cycle == 0:
             monitor.update(t, delta, sent, sent_at)
-            sent, sent_at = (target if t >= 0.5 else 0.0), t
+            monitor.ever_derated |= monitor.derated
+            sent, sent_at = command(t), t
         act.push(sent)
         delta += act.rate(delta) * DT
     return delta
+
+
+def _swing(monitor: ActuatorMonitor, factor: float, target: float = math.radians(20.0), seconds: float = 2.0):
+    """A swing from 0 to ``target`` at t = 0.5 s."""
+    return _drive(monitor, factor, lambda t: target if t >= 0.5 else 0.0, seconds)
 
 
 @pytest.fixture(scope="module")
@@ -50,6 +59,18 @@ def test_the_nominal_steering_and_small_steps_are_not_a_derating(roundabout):
     slow = ActuatorMonitor(CAR, roundabout)
     _swing(slow, 0.3, target=math.radians(2.0))  # a 2 deg step never reaches even the derated limit
     assert not slow.derated
+
+
+@pytest.mark.parametrize(("hz", "dead_time"), [(20.0, 0.05), (10.0, 0.05), (50.0, 0.05), (20.0, 0.03), (20.0, 0.08)])
+def test_a_healthy_steering_is_never_derated_whatever_the_rate_dead_time_and_commands(roundabout, hz, dead_time):
+    # random steps, many of them beyond the steering limit: the monitor only reads cycles where one
+    # command was in force throughout and the nominal actuator stayed at its limit
+    car = replace(CAR, steer_dead_time=dead_time)
+    rng = np.random.default_rng(3)
+    steps = rng.uniform(-1.0, 1.0, 400)
+    monitor = ActuatorMonitor(car, roundabout)
+    _drive(monitor, 1.0, lambda t: float(steps[int(t / 0.3) % len(steps)]), 60.0, car, round(1.0 / (hz * DT)))
+    assert not monitor.ever_derated
 
 
 def test_the_nominal_rate_seen_again_ends_the_derating(roundabout):
@@ -77,6 +98,9 @@ def test_the_cap_slows_the_car_ahead_of_a_swing_and_not_on_a_straight(roundabout
     assert at == pytest.approx(max(monitor.rate / need[swing], monitor.p.floor), rel=0.05)
     before = monitor.cap(s_swing - 5.0, 4.2)
     assert at < before < math.sqrt(at * at + 2.0 * monitor.p.brake * 5.0) + 1e-9  # braking toward it
+    for station, speed in [(math.nan, 4.2), (s_swing, math.nan), (s_swing, math.inf), (1e9, 1e300), (-5.0, -1.0)]:
+        cap = monitor.cap(station, speed)  # nonsense in: no cap, or a finite one
+        assert cap is None or (math.isfinite(cap) and cap >= monitor.p.floor)
     straight = ActuatorMonitor(CAR, load_scenario("straight").hdmap)
     _swing(straight, 0.3)
     assert straight.derated and straight.cap(100.0, 11.0) is None  # no turning needed: no cap

@@ -7,7 +7,8 @@ from hybridtrack.errors import ObservationError
 from hybridtrack.maps.scenario import builtin_names, load_scenario
 from hybridtrack.sim import simulate
 from hybridtrack.sim.result import SafeState
-from hybridtrack.trackers import SteeringCommand
+from hybridtrack.sim.simulator import safe_command
+from hybridtrack.trackers import Observation, SteeringCommand
 
 
 class Scripted:
@@ -104,7 +105,13 @@ def test_a_trackers_speed_cap_is_followed_and_a_bad_one_ignored():
     assert np.all(np.diff(r.v) / r.dt >= -2.5 - 1e-6)  # at most the controller's braking
     assert all(a is not None and math.isfinite(a) for a in capped.angles)  # the steering-angle sensor
     bad = simulate("straight", Capped(lambda t: math.nan if t >= 5.0 else -1.0), seed=0)
-    assert np.allclose(bad.v, free.v)  # a cap that is no speed is ignored
+    assert len(bad.v) == len(free.v) and np.allclose(bad.v, free.v)  # a cap that is no speed is ignored
+
+
+@pytest.mark.parametrize("cap", [math.nan, math.inf, -1.0])
+def test_a_cap_that_is_no_speed_is_dropped_with_its_reason(cap):
+    cmd = safe_command(Capped(lambda t: cap), Observation(t=0.0, speed=5.0))
+    assert cmd.steer == 0.0 and cmd.speed is None and "ignored" in cmd.reason
 
 
 def test_leaving_the_corridor_ends_the_run_where_it_happened():
