@@ -16,7 +16,7 @@ import numpy as np
 
 from hybridtrack.errors import ObservationError
 from hybridtrack.geo import fix_to_utm
-from hybridtrack.trackers.base import Observation
+from hybridtrack.trackers.base import MAX_SPEED, Observation
 from hybridtrack.units import G, wrap_angle
 
 N_WAYPOINTS = 30  # the paper's global path: 30 map points, 1 m apart
@@ -38,9 +38,14 @@ class Pose(NamedTuple):  # a tuple: made every cycle, several times faster than 
     v: float  # [m/s]
 
 
+def speed_ok(speed: float) -> bool:
+    """A wheel speed that is one: finite and within +-MAX_SPEED."""
+    return math.isfinite(speed) and abs(speed) <= MAX_SPEED
+
+
 def check_motion(obs: Observation) -> None:
-    if not math.isfinite(obs.speed):
-        raise ObservationError(f"speed is not finite: {obs.speed}")
+    if not speed_ok(obs.speed):
+        raise ObservationError(f"speed must be finite and within +-{MAX_SPEED:.0f} m/s, got {obs.speed}")
     if obs.imu is not None and not math.isfinite(obs.imu.yaw):
         raise ObservationError(f"IMU yaw is not finite: {obs.imu.yaw}")
 
@@ -287,7 +292,7 @@ class DeadReckoning:
         without one with the lateral offset of a reliable vision path."""
         self._fix = None
         imu = obs.imu
-        if not self._imu_fresh(obs) or not math.isfinite(obs.speed):
+        if not self._imu_fresh(obs) or not speed_ok(obs.speed):
             if self.source == "gnss":
                 self.source = "dead reckoning"
             return
@@ -477,7 +482,7 @@ class DeadReckoning:
         of the filter's position): a multipath jump that keeps RTK fixed, or a frozen receiver
         output, does not. With nothing to compare (no estimate yet, or one not trusted) a fix is
         believed. Each refusal (a cycle's; a fix lasts two 20 Hz cycles) is counted in ``rejected_fixes``."""
-        if self.z is None or not self.trusted or not self._imu_fresh(obs) or not math.isfinite(obs.speed):
+        if self.z is None or not self.trusted or not self._imu_fresh(obs) or not speed_ok(obs.speed):
             return True
         expected = self._reckoned(obs)
         sigma = math.sqrt(max(self.P[0][0] + self.P[1][1], 0.0))
@@ -669,6 +674,9 @@ class DeadReckoning:
         imu = obs.imu
         if not self._imu_fresh(obs):
             raise ObservationError("no dead-reckoned pose: no fresh IMU sample")
+        if not speed_ok(obs.speed):
+            raise ObservationError(f"no dead-reckoned pose: speed must be finite and within +-{MAX_SPEED:.0f} m/s, "
+                                   f"got {obs.speed}")
         dt = max(obs.t - self.t, 0.0)  # carried on to now along the corrected course
         heading = imu.yaw - self.z[2]  # the IMU yaw less its learned bias (what gnss_pose gives)
         course = heading - self._slip(obs)

@@ -1,9 +1,14 @@
+import math
+
 import pytest
 
+from hybridtrack.errors import ObservationError
 from hybridtrack.observer.hybrid import select
 from hybridtrack.observer.reliability import gps_reliable
 from hybridtrack.sensors.nmea import NmeaReader, fix_from_gga, format_gga, parse_sentence
 from hybridtrack.sim import simulate
+from hybridtrack.sim.simulator import Simulator
+from hybridtrack.trackers import Observation
 
 
 def _fix(line, stamp=None):
@@ -145,3 +150,22 @@ def test_hybrid_steers_pp_vision_on_the_last_reliable_path_while_gps_can_take_ov
     assert with_gps[-1].source == "pp-vision" and with_gps[-1].steer == pytest.approx(with_gps[-2].steer, abs=1e-3)
     without = _drive(Hybrid(CAR, hd, IMPROVED), frames, gps=False)
     assert without[-1].source == "pp-vision" and without[-1].steer > without[-2].steer + 0.005
+
+
+@pytest.mark.parametrize("bad", [math.inf, 1e300, -1e300, math.nan])
+def test_a_speed_that_is_no_speed_is_a_typed_error_even_while_dead_reckoning(bad):
+    # 12 s into the tunnel the hybrid steers on its dead-reckoned pose; a wheel speed of inf or
+    # 1e300 used to reach math.cos and round() there and raise ValueError or OverflowError
+    sim = Simulator("tunnel", "hybrid", 0)
+    while sim.step() and sim.tick * sim.cfg.dt < 12.0:
+        pass
+    assert sim.driver.dr.source == "dead reckoning"
+    t = sim.tick * sim.cfg.dt
+    for k in range(1, 4):
+        obs = Observation(t=t + 0.05 * k, speed=bad, gnss=sim.latest_fix, imu=sim.latest_imu,
+                          lanes=sim.latest_lanes, last_steer=sim.steer_cmd)
+        with pytest.raises(ObservationError, match="speed must be finite"):
+            sim.driver.command(obs)
+    while sim.step():  # the refused cycles left nothing behind: the drive goes on as if they never came
+        pass
+    assert sim.success and sim.result().x[-1] == simulate("tunnel", "hybrid", 0).x[-1]
