@@ -82,6 +82,7 @@ SIGNED = ("imu_bias_step", "imu_drift")  # drawn with a random sign: the yaw goe
 INTENSITIES: dict[str, tuple[float, float]] = {"low": (1.0, 1.0 / 3.0), "mid": (2.0, 2.0 / 3.0), "high": (4.0, 1.0)}
 FIRST_AT = 5.0  # [s] no event before the car has settled
 MAX_DURATION = 600.0  # [s] a run's time limit
+MAX_START = 1e6  # [s] 11.6 days: later than any run, and where the time still resolves a 0.05 s RTK flap
 
 
 @dataclass(frozen=True)
@@ -100,8 +101,8 @@ class Fault:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
                 raise FaultError(f"fault {self.kind}: {name} must be a finite number, got {v!r}")
-        if self.start < 0.0:
-            raise FaultError(f"fault {self.kind}: start must be >= 0 s, got {self.start}")
+        if not 0.0 <= self.start <= MAX_START:
+            raise FaultError(f"fault {self.kind}: start must be >= 0 s and at most {MAX_START:g} s, got {self.start}")
         if not 0.0 < self.duration <= MAX_DURATION:
             raise FaultError(f"fault {self.kind}: duration must be in (0, {MAX_DURATION:g}] s, got {self.duration}")
         lo, hi = _allowed(self.kind)

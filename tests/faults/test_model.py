@@ -61,6 +61,8 @@ def test_a_kind_filter_draws_only_those_kinds():
     (dict(kind="sunspots", start=1.0, duration=1.0), "unknown fault kind 'sunspots'"),
     (dict(kind="multipath", start=-1.0, duration=1.0, magnitude=3.0), "start must be >= 0"),
     (dict(kind="multipath", start=1.0, duration=0.0, magnitude=3.0), "duration must be in"),
+    # so late that start + 0.05 s == start: an RTK flap's plan of toggles never ended (10^5 fuzz cases, 24 GB)
+    (dict(kind="rtk_flap", start=1e300, duration=10.0, magnitude=1.0), "at most 1e"),
     (dict(kind="multipath", start=1.0, duration=1.0, magnitude=float("nan")), "finite number"),
     (dict(kind="actuator_rate", start=1.0, duration=1.0, magnitude=1.5), "magnitude must be in"),
 ])
