@@ -31,18 +31,18 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from hybridtrack.errors import HybridtrackError, ObservationError
+from hybridtrack.errors import HybridtrackError
 from hybridtrack.maps.hdmap import HDMap
 from hybridtrack.observer.actuator import ActuatorMonitor
 from hybridtrack.observer.preview import TRACKERS, PreviewParams, cached_preview
 from hybridtrack.observer.reliability import gps_reliable, lane_reliable
-from hybridtrack.trackers.base import MAX_SPEED, Observation, SteeringCommand, require_map
+from hybridtrack.trackers.base import Observation, SteeringCommand, require_map
 from hybridtrack.trackers.localization import (
     DeadReckoning,
     DeadReckoningParams,
+    check_speed,
     gnss_pose,
     map_lateral_ahead,
-    speed_ok,
     trends,
 )
 from hybridtrack.trackers.pp_plus import PurePursuitPlusGps, PurePursuitPlusVision
@@ -314,9 +314,7 @@ class Hybrid:
         return self.trackers["pp-gps"].station
 
     def command(self, obs: Observation) -> SteeringCommand:
-        if not speed_ok(obs.speed):  # a speed that is no speed: this cycle is skipped whole
-            raise ObservationError(f"{self.name}: speed must be finite and within +-{MAX_SPEED:.0f} m/s, "
-                                   f"got {obs.speed}")
+        check_speed(obs.speed, f"{self.name}: ")  # a speed that is no speed: this cycle is skipped whole
         if self.actuator is not None:
             self.actuator.update(obs.t, obs.steer_angle, obs.last_steer, self._cycle_t)
             self._cycle_t = obs.t

@@ -43,9 +43,14 @@ def speed_ok(speed: float) -> bool:
     return math.isfinite(speed) and abs(speed) <= MAX_SPEED
 
 
+def check_speed(speed: float, who: str = "") -> None:
+    """ObservationError (its message led by ``who``) unless ``speed_ok``."""
+    if not speed_ok(speed):
+        raise ObservationError(f"{who}speed must be finite and within +-{MAX_SPEED:.0f} m/s, got {speed}")
+
+
 def check_motion(obs: Observation) -> None:
-    if not speed_ok(obs.speed):
-        raise ObservationError(f"speed must be finite and within +-{MAX_SPEED:.0f} m/s, got {obs.speed}")
+    check_speed(obs.speed)
     if obs.imu is not None and not math.isfinite(obs.imu.yaw):
         raise ObservationError(f"IMU yaw is not finite: {obs.imu.yaw}")
 
@@ -674,9 +679,7 @@ class DeadReckoning:
         imu = obs.imu
         if not self._imu_fresh(obs):
             raise ObservationError("no dead-reckoned pose: no fresh IMU sample")
-        if not speed_ok(obs.speed):
-            raise ObservationError(f"no dead-reckoned pose: speed must be finite and within +-{MAX_SPEED:.0f} m/s, "
-                                   f"got {obs.speed}")
+        check_speed(obs.speed, "no dead-reckoned pose: ")
         dt = max(obs.t - self.t, 0.0)  # carried on to now along the corrected course
         heading = imu.yaw - self.z[2]  # the IMU yaw less its learned bias (what gnss_pose gives)
         course = heading - self._slip(obs)
