@@ -81,6 +81,11 @@ def _emit(value, n, out, pos, acc, nbits, code, size, len_sym, len_extra, len_bi
             acc |= code[value] << nbits
             nbits += size[value]
             left -= 1
+        elif left >= 4 * 258:  # four matches of 258 at once (each 13 bits: code 285, no extra bits, distance 1)
+            m = code[285]
+            acc |= (m | (m << 13) | (m << 26) | (m << 39)) << nbits  # nbits < 8 here: 59 bits at most
+            nbits += 52
+            left -= 4 * 258
         else:
             length = min(left, 258)
             sym = len_sym[length]

@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import math
 import shutil
+import struct
 from pathlib import Path
 
 import cv2
@@ -65,8 +66,18 @@ def run_meta(sim) -> dict:
             "map_origin_utm": [float(sc.hdmap.route.x[0]), float(sc.hdmap.route.y[0])]}
 
 
+# an MCAP Message record's head (opcode 5, its length, then channel id, sequence, log and publish time)
+_MCAP_MESSAGE = struct.Struct("<BQHIQQ")
+_CHUNK_BYTES = 2**20  # rosbags' McapWriter closes a chunk past this
+
+
 class BagSink:
-    """A ROS 2 bag folder in MCAP storage (replaced if it exists)."""
+    """A ROS 2 bag folder in MCAP storage (replaced if it exists), written with rosbags' Writer.
+
+    ``write`` is the writer's own ``Writer.write`` and ``McapWriter.write`` in one step, for the
+    connections this sink added: the same bookkeeping, the record's head in one ``struct`` pack
+    (rosbags checks the connection against its list and packs six fields one by one: about 5 us
+    a message, this 1). The bag is byte for byte the one rosbags writes (tests/bags)."""
 
     def __init__(self, path: str | Path):
         self.path = Path(path)
@@ -81,12 +92,42 @@ class BagSink:
         self.writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
         self.writer.open()
         self.store = store
+        st = self.writer.storage  # rosbags' own write where its storage is not the one this fast path knows
+        known = all(hasattr(st, a) for a in ("chunk", "channel_stats", "message_start_time", "close_chunk")) and all(
+            hasattr(self.writer, a) for a in ("counts", "min_timestamp", "max_timestamp"))
+        self.write = self._write if known and self.writer.compression_mode.name == "NONE" else self._write_rosbags
 
     def add(self, topic: str, msgtype: str) -> None:
         self.conn[topic] = self.writer.add_connection(topic, msgtype, typestore=self.store)
 
-    def write(self, topic: str, ns: int, data: bytes) -> None:
+    def _write_rosbags(self, topic: str, ns: int, data: bytes) -> None:
         self.writer.write(self.conn[topic], ns, data)
+
+    def _write(self, topic: str, ns: int, data: bytes) -> None:
+        cid = self.conn[topic].id
+        w = self.writer  # rosbags' Writer.write and McapWriter.write, as they do it
+        w.counts[cid] += 1
+        if ns < w.min_timestamp:
+            w.min_timestamp = ns
+        if ns > w.max_timestamp:
+            w.max_timestamp = ns
+        st = w.storage
+        chunk = st.chunk
+        if ns < st.message_start_time:
+            st.message_start_time = ns
+        if ns > st.message_end_time:
+            st.message_end_time = ns
+        st.channel_stats[cid] += 1
+        if ns < chunk.message_start_time:
+            chunk.message_start_time = ns
+        if ns > chunk.message_end_time:
+            chunk.message_end_time = ns
+        bio = chunk.bio
+        chunk.msgs[cid].append((ns, bio.tell()))
+        bio.write(_MCAP_MESSAGE.pack(5, 22 + len(data), cid, 0, ns, ns))
+        bio.write(data)
+        if bio.tell() > _CHUNK_BYTES:
+            st.close_chunk()
 
     def close(self) -> None:
         if self.writer is not None:

@@ -133,6 +133,26 @@ def test_the_fast_cdr_writer_gives_rosbags_bytes():
             assert Cdr().header(3.3, frame).poses(3.3, frame, xy).bytes() == bytes(theirs)
 
 
+def test_the_sinks_fast_write_gives_the_bag_rosbags_writes(tmp_path, monkeypatch):
+    """The same drive through BagSink's one-step write and through rosbags' Writer.write: the same
+    files, byte for byte (several MCAP chunks: the label images fill 1 MiB in about 2 s)."""
+    from hybridtrack.bags.recorder import BagSink
+
+    fast = _record(tmp_path / "fast", "straight", "hybrid", [])[1]
+    opened = BagSink.open
+
+    def rosbags_write(self, store):
+        opened(self, store)
+        self.write = self._write_rosbags
+
+    monkeypatch.setattr(BagSink, "open", rosbags_write)
+    theirs = _record(tmp_path / "rosbags", "straight", "hybrid", [])[1]
+    names = sorted(f.name for f in fast.iterdir())
+    assert names == sorted(f.name for f in theirs.iterdir()) and len(names) == 2
+    for name in names:
+        assert (fast / name).read_bytes() == (theirs / name).read_bytes(), name
+
+
 @pytest.fixture(scope="module")
 def small_bag(tmp_path_factory):
     """A short drive of stanley-gps (no camera), recorded."""
