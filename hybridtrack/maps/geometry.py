@@ -79,6 +79,8 @@ def integrate(segments: list[Segment], x0: float, y0: float, yaw0: float,
     if not segments:
         raise ValueError("a road needs at least one segment")
     total = sum(seg.length for seg in segments)
+    if not total >= ds:
+        raise ValueError(f"a road of {total:.4g} m is shorter than one sample step ({ds:g} m)")
     # samples exactly ds apart (station = index * ds), the last one at the end of the road
     s = np.arange(int(math.floor(total / ds - 1e-9)) + 1) * ds
     s = np.append(s, total) if total - s[-1] > 1e-9 else s

@@ -26,6 +26,7 @@ from hybridtrack.units import kmh_to_mps
 GNSS_QUALITIES = (0, 1, 2, 4, 5)  # GGA fix quality: none, GPS, DGPS, RTK fixed, RTK float
 MARKING_WHICH = ("all", "left", "right", "center", "curb_right", "curb_left", "lane")
 MAX_ROAD_LENGTH = 50_000.0  # [m] a scenario's road (0.1 m samples: 500 000 of them)
+MIN_ROAD_LENGTH = 1.0  # [m] a shorter road has no room for the car's start (at most 1 m before its end)
 MAX_LANES = 8  # per direction
 
 
@@ -254,6 +255,8 @@ def _segments(chk: _Checker, road: Any) -> list[Segment]:
     total = sum(seg.length for seg in segs)
     if total > MAX_ROAD_LENGTH:
         chk.fail("road", f"is {total:.4g} m long; a scenario's road may be at most {MAX_ROAD_LENGTH:g} m")
+    if segs and total < MIN_ROAD_LENGTH:
+        chk.fail("road", f"is {total:.4g} m long; a scenario's road is at least {MIN_ROAD_LENGTH:g} m")
     return segs
 
 

@@ -97,6 +97,9 @@ def _base() -> dict:
         (lambda d: d.update(gnss=[{"from": 10, "to": 5, "quality": 1, "hdop": 4}]),
          r"key 'gnss\[0\].to': must be greater than 'from'"),
         (lambda d: d["road"][0].update(type="spiral"), r"key 'road\[0\].type': must be one of"),
+        # found by the deep fuzz profile: a road of 1.65e-159 m had no sample and ended in an IndexError
+        (lambda d: d["road"][0].update(length=1.6520975655123504e-159),
+         r"key 'road': is 1.652e-159 m long; a scenario's road is at least 1 m"),
     ],
 )
 def test_bad_scenario_files_are_refused_naming_file_key_and_problem(tmp_path, mutate, match):
