@@ -318,6 +318,7 @@ def replay(bag: str | Path, trackers: list[str] | None = None, scenario=None, pe
             if fix is not None:
                 utm = fix_to_utm(fix, zone) if fix.has_position else None
                 latest_fix = replace(fix, stamp=sim_time_of(fix) if simulated else t, utm=utm)
+            latest_fix = reader.with_rmc(latest_fix)  # its epoch's RMC (the Doppler course), as the simulator does
         elif key == "imu":
             if has_rpy:
                 yaw_rates[ns] = msg.angular_velocity.z

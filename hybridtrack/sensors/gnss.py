@@ -9,6 +9,10 @@ Error model (SPEC section 3, paper Table 1):
   away at the zone's drift speed in a slowly turning direction, or the output freezes.
 - After a zone: RTK float (quality 5) while the error decays; RTK fixed returns only after a
   seeded 10-60 s.
+- Velocity (RMC speed and course), where the caller gives the antenna's ground velocity and a
+  generator for it: the Doppler solution, white noise of ``velocity_sigma`` per axis times HDOP
+  over nominal, whatever the RTK state (it needs no carrier-phase fix); frozen with the position.
+  Without them RMC carries the body's speed and yaw, exactly.
 """
 
 from __future__ import annotations
@@ -50,6 +54,7 @@ class GnssConfig:
     rtk_recovery_max: float = 60.0  # [s]
     satellites_nominal: int = 14
     corrupt: float = 0.0  # probability that a sentence arrives damaged (a character changed: checksum fails)
+    velocity_sigma: float = 0.05  # [m/s] per axis, Doppler velocity at nominal HDOP (u-blox ZED-F9P: 0.05 m/s)
 
     @property
     def rtk_sigma(self) -> float:
@@ -59,15 +64,17 @@ class GnssConfig:
 class SimulatedGnss:
     """Produces NMEA lines for the true antenna position, with the error model above."""
 
-    def __init__(self, config: GnssConfig, rng: np.random.Generator, utm_zone: int):
+    def __init__(self, config: GnssConfig, rng: np.random.Generator, utm_zone: int,
+                 rng_velocity: np.random.Generator | None = None):
         self.config = config
         self.rng = rng
+        self.rng_velocity = rng_velocity  # the Doppler velocity's noise (a stream of its own)
         self.zone_number = utm_zone
         self._bias = np.zeros(2)
         self._direction = rng.uniform(-math.pi, math.pi)
         self._in_zone: GnssZone | None = None
         self._rtk_at: float | None = None  # when RTK fixed returns after a zone
-        self._frozen: tuple[float, float] | None = None
+        self._frozen: tuple[float, ...] | None = None  # (x, y, speed, course) held while the output is frozen
         self.quality = QUALITY_RTK_FIXED
         self.hdop = config.hdop_nominal
 
@@ -98,9 +105,10 @@ class SimulatedGnss:
         return rng.normal(0.0, c.rtk_sigma, 2)
 
     def measure(self, t: float, x: float, y: float, speed: float, yaw: float,
-                zone: GnssZone | None, tamper=None) -> list[str]:
+                zone: GnssZone | None, tamper=None, velocity: tuple[float, float] | None = None) -> list[str]:
         """GGA and RMC lines for the antenna at (x, y) UTM at time t [s]. ``tamper``: what the active
-        faults do to this epoch (faults/inject.py GnssTamper), or None."""
+        faults do to this epoch (faults/inject.py GnssTamper), or None. ``velocity``: the antenna's
+        ground velocity (east, north) [m/s], for the Doppler speed and course of RMC."""
         err = self._step_error(t, 1.0 / self.config.rate_hz, zone)
         quality, hdop = self.quality, self.hdop
         if tamper is not None:
@@ -109,10 +117,16 @@ class SimulatedGnss:
                 quality = QUALITY_RTK_FLOAT
             if tamper.hdop is not None:
                 hdop = max(hdop, tamper.hdop)
+        course = yaw_to_course_deg(yaw)
+        if velocity is not None and self.rng_velocity is not None:  # the Doppler solution
+            sigma = self.config.velocity_sigma * hdop / self.config.hdop_nominal
+            ve, vn = np.asarray(velocity, dtype=float) + self.rng_velocity.normal(0.0, sigma, 2)
+            speed = math.hypot(ve, vn)
+            course = yaw_to_course_deg(math.atan2(vn, ve))
         if (zone is not None and zone.freeze) or (tamper is not None and tamper.freeze):
             if self._frozen is None:
-                self._frozen = (x + err[0], y + err[1])
-            mx, my = self._frozen
+                self._frozen = (x + err[0], y + err[1], speed, course)
+            mx, my, speed, course = self._frozen
         else:
             self._frozen = None  # nothing freezes the output now: the next freeze starts afresh
             mx, my = x + err[0], y + err[1]
@@ -124,7 +138,6 @@ class SimulatedGnss:
             lat, lon = utm_to_wgs84(mx, my, self.zone_number)
         sats = self.config.satellites_nominal if zone is None else 5
         gga = format_gga(tod, lat, lon, quality, hdop, sats)
-        course = yaw_to_course_deg(yaw)
         rmc = format_rmc(tod, when.date(), lat, lon, max(speed, 0.0), course, lat is not None)
         return [self._damage(line) for line in (gga, rmc)]
 

@@ -202,10 +202,20 @@ class NmeaReader:
             tod = _tod(msg.timestamp)
             speed = knots_to_mps(float(msg.spd_over_grnd)) if msg.spd_over_grnd not in (None, "") else None
             course = float(msg.true_course) if msg.true_course not in (None, "") else None
+            if msg.status != "A":  # void: no fix, so no velocity either
+                speed = course = None
             date = msg.datestamp or None  # (pynmea2 parses the date at every access)
         except (AttributeError, ValueError, TypeError) as exc:
             raise NmeaError(f"RMC with a malformed field: {exc}") from exc
         self._rmc = {round(tod, 2): {"speed": speed, "course": course, "date": date}}
+
+    def with_rmc(self, fix: GnssFix | None) -> GnssFix | None:
+        """``fix`` with the speed, course and date of the RMC of its epoch, once that has been read
+        (receivers send it after the GGA); the fix as it is otherwise."""
+        if fix is None or fix.speed is not None or fix.course is not None:
+            return fix
+        rmc = self._rmc.get(round(fix.time_of_day, 2))
+        return fix if rmc is None else GnssFix(**{**fix.__dict__, **rmc})
 
     def read_lines(self, lines) -> list[GnssFix]:
         """All fixes of an iterable of lines (e.g. an open log file), GGA order kept.

@@ -143,7 +143,7 @@ class Simulator:
             lane_pipeline = make_frame_pipeline(vehicle, perception)
         self.lane_pipeline = lane_pipeline
 
-        rng_gnss, rng_imu, rng_cam, self.rng_wheel = _seeded(seed, sc.name, 4)
+        rng_gnss, rng_imu, rng_cam, self.rng_wheel, rng_doppler = _seeded(seed, sc.name, 5)
         events = [*sc.faults, *(faults.faults if isinstance(faults, FaultSchedule) else faults or ())]
         self.fault_events = events
         self.injector = FaultInjector(events, seed, sc.name) if events else None
@@ -152,7 +152,7 @@ class Simulator:
         self.actuator = SteeringActuator(vehicle, cfg.dt,
                                          self.injector.max_actuator_delay() if self.injector else 0.0)
         self.speed_ctl = SpeedController(hdmap.speed_limit, cfg.speed)
-        self.gnss = SimulatedGnss(cfg.gnss, rng_gnss, sc.utm_zone)
+        self.gnss = SimulatedGnss(cfg.gnss, rng_gnss, sc.utm_zone, rng_doppler)
         self.imu = SimulatedImu(cfg.imu, rng_imu)
         self.reader = NmeaReader()
         self.oracle = None
@@ -267,6 +267,14 @@ class Simulator:
         for tap in self.taps:
             tap.finish(self)
 
+    def _antenna_velocity(self, state) -> tuple[float, float]:
+        """[m/s] east and north: the centre of gravity's velocity (speed along yaw plus slip) and the
+        yaw rate times the antenna's lever from it, what the receiver's Doppler solution measures."""
+        lever = self.vehicle.gnss_x - self.vehicle.cg_to_rear
+        along, across = state.v * math.cos(state.slip), state.v * math.sin(state.slip) + state.yaw_rate * lever
+        c, sn = math.cos(state.yaw), math.sin(state.yaw)
+        return c * along - sn * across, sn * along + c * across
+
     def _sense(self, tick: int, t: float, state, proj) -> None:
         """Measure now, deliver after the latency."""
         cfg, queue, inj = self.cfg, self.queue, self.injector
@@ -278,12 +286,15 @@ class Simulator:
             self.seq += 1
         if tick % self.gnss_every == 0:
             ax, ay = rear_axle_to_antenna(state.x, state.y, state.yaw, self.vehicle.gnss_x)
+            velocity = self._antenna_velocity(state)
             zone = self.scenario.gnss_zone_at(proj.s)
             if inj is None:
-                lines, arrival = self.gnss.measure(t, ax, ay, state.v, state.yaw, zone), t + cfg.gnss.latency
+                lines = self.gnss.measure(t, ax, ay, state.v, state.yaw, zone, velocity=velocity)
+                arrival = t + cfg.gnss.latency
             else:
                 zone = OUTAGE if inj.gnss_outage(t) else zone
-                lines, late = inj.nmea(t, self.gnss.measure(t, ax, ay, state.v, state.yaw, zone, inj.gnss(t)))
+                lines, late = inj.nmea(t, self.gnss.measure(t, ax, ay, state.v, state.yaw, zone, inj.gnss(t),
+                                                            velocity))
                 # a delay does not reorder the sentences: they arrive in order
                 arrival = self._gnss_arrival = max(t + cfg.gnss.latency + late, self._gnss_arrival)
             heapq.heappush(queue, (arrival, self.seq, "gnss", lines))
@@ -325,6 +336,7 @@ class Simulator:
                         self.latest_fix = replace(fix, stamp=sim_time_of(fix), utm=utm)
                     for tap in self.taps:
                         tap.nmea(t, line, fix)
+                self.latest_fix = reader.with_rmc(self.latest_fix)  # its epoch's RMC follows the GGA
             elif payload is not None:
                 self.latest_lanes = payload[0]
                 self.perception_ms.append(payload[1])

@@ -17,7 +17,7 @@ import numpy as np
 from hybridtrack.errors import ObservationError
 from hybridtrack.geo import fix_to_utm
 from hybridtrack.trackers.base import MAX_SPEED, Observation
-from hybridtrack.units import G, wrap_angle
+from hybridtrack.units import G, course_deg_to_yaw, wrap_angle
 
 N_WAYPOINTS = 30  # the paper's global path: 30 map points, 1 m apart
 LEFT_LINE, RIGHT_LINE = 2, 3  # the lane pipeline's labels of the ego lane's lines (lanes.pipeline.LANE_LABELS)
@@ -215,6 +215,14 @@ class DeadReckoningParams:
     yaw_check: bool = False  # a jump of the IMU yaw that its own yaw rate did not see is a bias step (magnetometer)
     yaw_window: int = 5  # [cycles] the means of the yaw less the integrated rate compared before and after a jump
     yaw_step_min: float = math.radians(0.4)  # [rad] a smaller jump is within the yaw's noise (0.1 deg 1-sigma)
+    # the receiver's Doppler course (RMC) without RTK: float, DGPS, single, a poor HDOP all still measure it
+    doppler_course: bool = False  # without a reliable fix, learn the IMU yaw bias from the Doppler course ...
+    doppler_sigma: float = 0.05  # [m/s] ... its velocity's error per axis at nominal HDOP (u-blox ZED-F9P class)
+    doppler_min_speed: float = 3.0  # [m/s] ... above this speed (the course of a slow car is its noise) ...
+    doppler_max_age: float = 2.5  # [s] ... measured at most this long ago (a delayed sentence: NMEA delays reach 2 s)
+    doppler_speed_tol: float = 0.5  # [m/s] ... with its speed within this (plus 5 %) of the wheels' (not frozen)
+    doppler_gate: float = 4.0  # [sigma] a course further from the filter's is an outlier ...
+    doppler_step_after: int = 10  # ... and this many of one sign in a row a bias step: the bias is learned afresh
 
 
 class DeadReckoning:
@@ -260,6 +268,10 @@ class DeadReckoning:
         self._float_t = -math.inf  # when a float fix last corrected the filter
         self._track: deque = deque()  # (t, x, y, slip, IMU course) at the fixes taken, for the course aiding
         self._bias_outliers = 0
+        self._doppler_t = -math.inf  # when a Doppler course last corrected the bias
+        self._doppler_stamp = self._doppler_at = None  # the last fix's stamp, and its position (a frozen output)
+        self._doppler_outliers = 0  # in a row, signed
+        self._recent: deque = deque()  # (IMU stamp, yaw, yaw rate, slip, rear speed, wheel speed) of the last cycles
         self.heading_bias, self.bias_var, self._bias_t = 0.0, self.p.heading_sigma**2, 0.0  # from the track
         self.yaw_steps = 0.0  # [rad] the IMU yaw's bias steps the yaw check found, all added up
         self._gyro: tuple[float, float, float] | None = None  # (stamp, yaw rate, integrated heading) last sample
@@ -323,7 +335,7 @@ class DeadReckoning:
                 self.z, self.t, self._v = [fix.x, fix.y, self.yaw_steps], obs.t, self._rear_speed(obs)
                 self.P = [[r, 0.0, 0.0], [0.0, r, 0.0], [0.0, 0.0, self.p.heading_sigma**2]]
             else:
-                if (self.p.course_aiding and self._aided_t > self.last_fix_t
+                if (self.p.course_aiding and max(self._aided_t, self._doppler_t) > self.last_fix_t
                         and obs.t - self.last_fix_t >= self.p.course_window):
                     # back from an outage in which the lane or weak fixes bounded the pose: the course
                     # aiding goes on from the bias the filter followed (a gyro that drifted meanwhile),
@@ -341,6 +353,8 @@ class DeadReckoning:
         self.source = "dead reckoning"
         if self.p.weak_fixes and not gps_ok:
             self._weak_fix(obs)
+        if self.p.doppler_course and not gps_ok:
+            self._doppler(obs, slip)
         proj = follow(self.hdmap, self.z[0], self.z[1], self.s)
         self.s = proj.s
         lanes = obs.lanes
@@ -423,6 +437,49 @@ class DeadReckoning:
         ahead, predicted = map_lateral_ahead(self.hdmap, self.hdmap.index(proj.s + x_now), self.z[0], self.z[1],
                                              heading, x_now)
         return (math.sin(heading), -math.cos(heading), ahead), measured - predicted
+
+    def _doppler(self, obs: Observation, slip: float) -> None:
+        """The receiver's course over ground (RMC), a measurement of the IMU's bias without RTK. It is
+        the antenna's velocity direction from the Doppler shifts, which needs no carrier-phase fix:
+        the rear axle's course turned by the antenna's lever times the yaw rate, all as they were at
+        the fix's measurement time (the last ``doppler_max_age`` of cycles are kept: a delayed
+        sentence is compared with the yaw of its time). Its error is the velocity's,
+        ``doppler_sigma`` times HDOP over nominal, over the speed, the slip model's, and the bias's
+        walk over the fix's age. Not used: below ``doppler_min_speed``, older than
+        ``doppler_max_age``, from a frozen output (the position of the fix before, to the digit), or
+        with a speed that disagrees with the wheels' then; an outlier (``doppler_gate``) is refused,
+        but ``doppler_step_after`` of one sign in a row are a bias step, learned afresh."""
+        g, p, imu, recent = obs.gnss, self.p, obs.imu, self._recent
+        recent.append((imu.stamp, imu.yaw, imu.yaw_rate, slip, self._rear_speed(obs), obs.speed))
+        while recent[0][0] < imu.stamp - p.doppler_max_age - 0.2:
+            recent.popleft()
+        if (g is None or g.course is None or g.speed is None or g.stamp is None or g.stamp == self._doppler_stamp
+                or not g.has_position or not math.isfinite(g.hdop)):
+            return
+        frozen, self._doppler_at = (g.lat, g.lon) == self._doppler_at, (g.lat, g.lon)
+        then = next((c for c in reversed(recent) if c[0] <= g.stamp), None)  # the last cycle before the fix
+        if frozen or then is None or g.stamp - then[0] > 0.1 or g.speed < p.doppler_min_speed:
+            return
+        stamp, yaw, yaw_rate, slip, v, wheel = then
+        age = obs.t - g.stamp
+        if age > p.doppler_max_age or abs(g.speed - wheel) > p.doppler_speed_tol + 0.05 * wheel:
+            return
+        self._doppler_stamp = g.stamp
+        lateral = -v * math.sin(slip) + yaw_rate * self.lever_x  # the antenna's velocity across the body
+        predicted = yaw + yaw_rate * (g.stamp - stamp) - self.z[2] + math.atan2(lateral, v * math.cos(slip))
+        innovation = wrap_angle(course_deg_to_yaw(g.course) - predicted)
+        r = ((p.doppler_sigma * max(g.hdop, p.nominal_hdop) / p.nominal_hdop / g.speed) ** 2
+             + (p.slip_error * slip) ** 2 + p.course_walk**2 * age)
+        if innovation * innovation > p.doppler_gate**2 * (self.P[2][2] + r):
+            sign = 1 if innovation > 0 else -1
+            run = self._doppler_outliers
+            self._doppler_outliers = run + sign if run * sign > 0 else sign  # one sign in a row, or a new run
+            if abs(self._doppler_outliers) < p.doppler_step_after:
+                return
+            self.P[2][2] += innovation * innovation  # a step: the bias is uncertain by as much again
+        self._doppler_outliers = 0
+        self._doppler_t = obs.t
+        self._correct((0.0, 0.0, -1.0), innovation, r)
 
     def _weak_fix(self, obs: Observation) -> None:
         """An RTK fixed position unreliable only by its geometry (HDOP at or above ``weak_hdop``: the
@@ -639,6 +696,8 @@ class DeadReckoning:
         walk = self.p.bias_walk
         if self.p.vision_walk and self.source == "dead reckoning" and obs.t - self._aided_t <= 0.5:
             walk = self.p.aided_walk  # the lane (or weak fixes) bound the pose: the bias may follow a drifting gyro
+        if self.source == "dead reckoning" and obs.t - self._doppler_t <= 0.5:
+            walk = self.p.course_walk  # the Doppler course measures the bias: it may follow a drifting gyro
         p22 += walk**2 * dt
         self.P = [[p00, p01, p02], [p01, p11, p12], [p02, p12, p22]]
         self.t = obs.t

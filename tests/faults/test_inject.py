@@ -17,6 +17,7 @@ from hybridtrack.sensors.imu import ImuSample
 from hybridtrack.sensors.nmea import NmeaReader
 from hybridtrack.sim.result import SafeState
 from hybridtrack.sim.simulator import OUTAGE, Simulator, simulate
+from hybridtrack.units import wrap_angle
 from hybridtrack.vehicle import IONIQ_ELECTRIC_2020
 from hybridtrack.vehicle.actuator import SteeringActuator
 
@@ -181,6 +182,21 @@ def test_hybrid_follows_a_drifting_gyro_on_the_lane_and_with_weak_fixes():
               Fault("camera_dropout", 3.0, 3.0)]
     sim = _drive("straight", "hybrid", faults, until=17.0)
     assert sim.success and _dr_error(sim) < 0.8
+
+
+def test_hybrid_follows_a_drifting_gyro_on_the_receivers_doppler_course_without_rtk():
+    # after a short outage the receiver is RTK float for 10-60 s; the gyro drifts at 0.3 deg/s in the
+    # 53 m curve, where the lane does not bound the pose: the Doppler course keeps the heading
+    faults = [Fault("gnss_outage", 3.0, 2.0), Fault("imu_drift", 6.0, 30.0, 0.3)]
+    sim = _drive("steep_curve", "hybrid", faults, until=16.0)
+    state = sim.model.state(sim.state_vec, sim.tick * sim.cfg.dt, sim.accel)
+    heading = sim.latest_imu.yaw - sim.driver.dr.z[2]
+    assert sim.latest_fix.quality == 5 and sim.driver.dr.source == "dead reckoning"
+    assert math.degrees(abs(wrap_angle(heading - state.yaw))) < 0.5 and _dr_error(sim) < 0.8
+    assert math.degrees(sim.driver.dr.z[2]) == pytest.approx(0.3 * 10.0, abs=0.5)  # the drift so far
+    blind = make_hybrid(IONIQ_ELECTRIC_2020, load_scenario("steep_curve").hdmap,
+                        replace(IMPROVED, doppler_course=False))
+    assert not Simulator("steep_curve", blind, 0, faults=faults).run().success  # the turned heading: out of lane
 
 
 def test_hybrid_slows_for_the_curve_a_derated_steering_cannot_take_at_speed_and_keeps_its_lane():

@@ -61,6 +61,32 @@ def test_frozen_receiver_repeats_its_position():
     assert len({(f.lat, f.lon) for f in fixes}) == 1
 
 
+def test_rmc_gives_the_antennas_doppler_velocity_with_its_noise_and_freezes_with_the_position():
+    from hybridtrack.units import course_deg_to_yaw
+
+    velocity = (6.0, 8.0)  # [m/s] east, north: 10 m/s heading 53.13 deg from east
+    gnss = SimulatedGnss(GnssConfig(), np.random.default_rng(3), 52, np.random.default_rng(4))
+
+    def epoch(receiver, t, **kw):
+        reader, fix = NmeaReader(), None
+        for line in receiver.measure(t, X0, Y0, 10.0, 0.3, kw.pop("zone", None), **kw):  # yaw 0.3: not the course
+            fix = reader.feed(line) or fix
+        return reader.with_rmc(fix)
+
+    fixes = [epoch(gnss, k / 10, velocity=velocity) for k in range(400)]
+    speeds = np.array([f.speed for f in fixes if f.speed is not None])
+    courses = np.array([course_deg_to_yaw(f.course) for f in fixes if f.course is not None])
+    assert len(speeds) > 300 and abs(speeds.mean() - 10.0) < 0.02
+    sigma = GnssConfig().velocity_sigma * gnss.hdop / GnssConfig().hdop_nominal  # per axis
+    assert np.std(courses) == pytest.approx(sigma / 10.0, rel=0.3) and abs(courses.mean() - math.atan2(8, 6)) < 0.005
+    plain = SimulatedGnss(GnssConfig(), np.random.default_rng(3), 52)  # no velocity given: the body's yaw, exactly
+    assert course_deg_to_yaw(epoch(plain, 0.0).course) == pytest.approx(0.3, abs=1e-3)
+    zone = GnssZone(start=0.0, end=1.0, quality=1, hdop=5.0, drift=0.0, freeze=True)
+    frozen = {tuple(gnss.measure(k / 10, X0, Y0, 10.0 + k, 0.3, zone, velocity=(6.0 + k, 8.0))[1].split(",")[7:9])
+              for k in range(20)}
+    assert len(frozen) == 1  # speed and course stuck with the position
+
+
 def test_same_seed_same_sentences():
     a = SimulatedGnss(GnssConfig(), np.random.default_rng(7), 52)
     b = SimulatedGnss(GnssConfig(), np.random.default_rng(7), 52)

@@ -52,6 +52,12 @@ def test_reader_counts_and_skips_bad_lines_and_merges_rmc():
     assert reader.rejected == 2 and reader.accepted == 2 and reader.ignored == 1
     assert fixes[0].speed == pytest.approx(10.0, rel=1e-3) and fixes[0].course == pytest.approx(45.0)
     assert fixes[0].date == dt.date(2021, 6, 1)
+    void = format_rmc(3 * 3600 + 12.3, dt.date(2021, 6, 1), None, None, 10.0, 45.0, False)
+    reader = NmeaReader()
+    fix = reader.feed(GOOD_RTK)
+    assert reader.feed(void) is None and reader.with_rmc(fix).course is None  # a void RMC: no velocity
+    reader.feed(rmc)
+    assert reader.with_rmc(fix).course == pytest.approx(45.0) and reader.with_rmc(None) is None
 
 
 def _gpsd_expectations(chk_path):
