@@ -223,6 +223,9 @@ class DeadReckoningParams:
     doppler_speed_tol: float = 0.5  # [m/s] ... with its speed within this (plus 5 %) of the wheels' (not frozen)
     doppler_gate: float = 4.0  # [sigma] a course further from the filter's is an outlier ...
     doppler_step_after: int = 10  # ... and this many of one sign in a row a bias step: the bias is learned afresh
+    doppler_walk: float = math.radians(0.1)  # [rad / sqrt(s)] with it, the bias walks this fast (its noise) ...
+    doppler_drift_run: int = 8  # ... and at ``course_walk`` once this many courses in a row lie on one side (a drift)
+    time_from_position: bool = False  # ``max_time`` counts from the last position measured (float, weak, lane)
 
 
 class DeadReckoning:
@@ -269,8 +272,10 @@ class DeadReckoning:
         self._track: deque = deque()  # (t, x, y, slip, IMU course) at the fixes taken, for the course aiding
         self._bias_outliers = 0
         self._doppler_t = -math.inf  # when a Doppler course last corrected the bias
+        self._positioned_t = -math.inf  # when a measurement of the position last corrected the filter
         self._doppler_stamp = self._doppler_at = None  # the last fix's stamp, and its position (a frozen output)
         self._doppler_outliers = 0  # in a row, signed
+        self._doppler_run = 0  # the courses taken in a row on one side of the filter's (signed)
         self._recent: deque = deque()  # (IMU stamp, yaw, yaw rate, slip, rear speed, wheel speed) of the last cycles
         self.heading_bias, self.bias_var, self._bias_t = 0.0, self.p.heading_sigma**2, 0.0  # from the track
         self.yaw_steps = 0.0  # [rad] the IMU yaw's bias steps the yaw check found, all added up
@@ -300,8 +305,13 @@ class DeadReckoning:
 
     @property
     def trusted(self) -> bool:
-        return self.source == "gnss" or (self.source == "dead reckoning" and self.sigma <= self.p.max_sigma
-                                         and self.t - self.last_fix_t <= self.p.max_time)
+        """GNSS, or dead reckoning within ``max_sigma`` and ``max_time`` of the last reliable fix (with
+        ``time_from_position``, of the last position any measurement gave: a float or weak fix, the
+        lane)."""
+        if self.source == "gnss":
+            return True
+        since = self._positioned_t if self.p.time_from_position else self.last_fix_t
+        return self.source == "dead reckoning" and self.sigma <= self.p.max_sigma and self.t - since <= self.p.max_time
 
     def update(self, obs: Observation, gps_ok: bool, lanes_ok: bool, fix: Pose | None = None) -> None:
         """Once a cycle: predict with the odometry and IMU, then correct with a reliable fix (``fix``:
@@ -333,6 +343,7 @@ class DeadReckoning:
             r = self.p.fix_sigma**2
             if self.z is None:
                 self.z, self.t, self._v = [fix.x, fix.y, self.yaw_steps], obs.t, self._rear_speed(obs)
+                self._positioned_t = obs.t
                 self.P = [[r, 0.0, 0.0], [0.0, r, 0.0], [0.0, 0.0, self.p.heading_sigma**2]]
             else:
                 if (self.p.course_aiding and max(self._aided_t, self._doppler_t) > self.last_fix_t
@@ -479,7 +490,16 @@ class DeadReckoning:
             self.P[2][2] += innovation * innovation  # a step: the bias is uncertain by as much again
         self._doppler_outliers = 0
         self._doppler_t = obs.t
-        self._correct((0.0, 0.0, -1.0), innovation, r)
+        sign, run = (1 if innovation > 0 else -1), self._doppler_run
+        self._doppler_run = run + sign if run * sign > 0 else sign
+        # the bias alone (a Schmidt update): how the past heading moved the position is not read from a
+        # course, whose noise would walk the position through their covariance; positions correct that
+        P = self.P
+        g = P[2][2] / (P[2][2] + r)
+        self.z[2] -= g * innovation
+        P[0][2] = P[2][0] = (1.0 - g) * P[0][2]
+        P[1][2] = P[2][1] = (1.0 - g) * P[1][2]
+        P[2][2] = (1.0 - g) ** 2 * P[2][2] + g * g * r
 
     def _weak_fix(self, obs: Observation) -> None:
         """An RTK fixed position unreliable only by its geometry (HDOP at or above ``weak_hdop``: the
@@ -696,8 +716,9 @@ class DeadReckoning:
         walk = self.p.bias_walk
         if self.p.vision_walk and self.source == "dead reckoning" and obs.t - self._aided_t <= 0.5:
             walk = self.p.aided_walk  # the lane (or weak fixes) bound the pose: the bias may follow a drifting gyro
-        if self.source == "dead reckoning" and obs.t - self._doppler_t <= 0.5:
-            walk = self.p.course_walk  # the Doppler course measures the bias: it may follow a drifting gyro
+        if self.source == "dead reckoning" and obs.t - self._doppler_t <= 0.5:  # the Doppler course measures the bias:
+            drifting = abs(self._doppler_run) >= self.p.doppler_drift_run  # ... and shows it moving away
+            walk = self.p.course_walk if drifting else max(walk, self.p.doppler_walk)
         p22 += walk**2 * dt
         self.P = [[p00, p01, p02], [p01, p11, p12], [p02, p12, p22]]
         self.t = obs.t
@@ -708,6 +729,8 @@ class DeadReckoning:
         ph = [P[i][0] * h[0] + P[i][1] * h[1] + P[i][2] * h[2] for i in range(3)]
         s = h[0] * ph[0] + h[1] * ph[1] + h[2] * ph[2] + r
         k = [v / s for v in ph]
+        if h[0] or h[1]:
+            self._positioned_t = self.t
         for i in range(3):
             self.z[i] += k[i] * innovation
         self._shift[0] += k[0] * innovation

@@ -14,7 +14,7 @@ from hybridtrack.observer.preview import Preview, distances_to_bad
 from hybridtrack.sensors.imu import ImuSample
 from hybridtrack.sensors.nmea import GnssFix
 from hybridtrack.trackers.base import Observation
-from hybridtrack.trackers.localization import DeadReckoning, LocalizationParams, gnss_pose
+from hybridtrack.trackers.localization import DeadReckoning, DeadReckoningParams, LocalizationParams, gnss_pose
 from hybridtrack.vehicle.params import IONIQ_ELECTRIC_2020 as V
 
 
@@ -134,6 +134,23 @@ def test_dead_reckoning_loses_trust_and_says_why(tmp_path):
     assert not dr.trusted and t < 200.0
     with pytest.raises(ObservationError, match="dead-reckoned pose not trusted"):
         dr.pose(obs)
+
+
+def test_the_time_limit_can_count_from_the_last_position_measured_not_the_last_rtk_fix(tmp_path):
+    sc = _road(tmp_path, "dr", [{"type": "straight", "length": 1200}], 36)
+    r = sc.hdmap.route
+    x0, y0, yaw = float(r.x[0]), float(r.y[0]), float(r.yaw[0])
+    trust = {}
+    for from_position in (False, True):
+        dr = DeadReckoning(sc.hdmap, V.gnss_x, sc.utm_zone, V.rear_slip_gain,
+                           params=DeadReckoningParams(time_from_position=from_position))
+        for k in range(int(100 / 0.05)):  # one RTK fix, then 100 s on the lane alone
+            t, v = k * 0.05, 10.0
+            obs = _obs(t, x0 + v * t * math.cos(yaw), y0 + v * t * math.sin(yaw), yaw, v, gnss_ok=k == 0,
+                       lanes=None if k == 0 else _lanes(t, 0.0))
+            dr.update(obs, k == 0, k > 0)
+        trust[from_position] = dr.trusted
+    assert trust == {False: False, True: True}  # max_time (90 s) since the last RTK fix / since the lane
 
 
 def test_vision_corrects_the_lateral_drift_and_an_outlier_is_not_believed(tmp_path):
@@ -530,8 +547,6 @@ def _float_drive(tmp_path, float_error):
     off, RTK float all the while, the float fixes ``float_error(t)`` [m] left of the truth: its error
     across the road at the end, and how many float fixes corrected it."""
     from dataclasses import replace as _replace
-
-    from hybridtrack.trackers.localization import DeadReckoningParams
 
     sc = _straight_map(tmp_path)
     r = sc.hdmap.route
