@@ -228,6 +228,12 @@ class DeadReckoningParams:
     time_from_position: bool = False  # ``max_time`` counts from the last position measured (float, weak, lane)
 
 
+def _signed_run(run: int, value: float) -> int:
+    """How many values in a row, ``value`` included, lie on its side of zero (negative: below)."""
+    sign = 1 if value > 0 else -1
+    return run + sign if run * sign > 0 else sign
+
+
 class DeadReckoning:
     """The rear-axle pose while GNSS is unreliable: a small extended Kalman filter on (x, y, IMU yaw
     bias). It moves with the rear axle's speed along the IMU yaw less the modelled slip, takes every
@@ -471,35 +477,32 @@ class DeadReckoning:
         then = next((c for c in reversed(recent) if c[0] <= g.stamp), None)  # the last cycle before the fix
         if frozen or then is None or g.stamp - then[0] > 0.1 or g.speed < p.doppler_min_speed:
             return
-        stamp, yaw, yaw_rate, slip, v, wheel = then
+        stamp, yaw, yaw_rate, slip_then, v, wheel = then
         age = obs.t - g.stamp
         if age > p.doppler_max_age or abs(g.speed - wheel) > p.doppler_speed_tol + 0.05 * wheel:
             return
         self._doppler_stamp = g.stamp
-        lateral = -v * math.sin(slip) + yaw_rate * self.lever_x  # the antenna's velocity across the body
-        predicted = yaw + yaw_rate * (g.stamp - stamp) - self.z[2] + math.atan2(lateral, v * math.cos(slip))
+        lateral = -v * math.sin(slip_then) + yaw_rate * self.lever_x  # the antenna's velocity across the body
+        predicted = yaw + yaw_rate * (g.stamp - stamp) - self.z[2] + math.atan2(lateral, v * math.cos(slip_then))
         innovation = wrap_angle(course_deg_to_yaw(g.course) - predicted)
         r = ((p.doppler_sigma * max(g.hdop, p.nominal_hdop) / p.nominal_hdop / g.speed) ** 2
-             + (p.slip_error * slip) ** 2 + p.course_walk**2 * age)
+             + (p.slip_error * slip_then) ** 2 + p.course_walk**2 * age)
         if innovation * innovation > p.doppler_gate**2 * (self.P[2][2] + r):
-            sign = 1 if innovation > 0 else -1
-            run = self._doppler_outliers
-            self._doppler_outliers = run + sign if run * sign > 0 else sign  # one sign in a row, or a new run
+            self._doppler_outliers = _signed_run(self._doppler_outliers, innovation)
             if abs(self._doppler_outliers) < p.doppler_step_after:
                 return
             self.P[2][2] += innovation * innovation  # a step: the bias is uncertain by as much again
         self._doppler_outliers = 0
         self._doppler_t = obs.t
-        sign, run = (1 if innovation > 0 else -1), self._doppler_run
-        self._doppler_run = run + sign if run * sign > 0 else sign
+        self._doppler_run = _signed_run(self._doppler_run, innovation)
         # the bias alone (a Schmidt update): how the past heading moved the position is not read from a
         # course, whose noise would walk the position through their covariance; positions correct that
         P = self.P
-        g = P[2][2] / (P[2][2] + r)
-        self.z[2] -= g * innovation
-        P[0][2] = P[2][0] = (1.0 - g) * P[0][2]
-        P[1][2] = P[2][1] = (1.0 - g) * P[1][2]
-        P[2][2] = (1.0 - g) ** 2 * P[2][2] + g * g * r
+        gain = P[2][2] / (P[2][2] + r)
+        self.z[2] -= gain * innovation
+        P[0][2] = P[2][0] = (1.0 - gain) * P[0][2]
+        P[1][2] = P[2][1] = (1.0 - gain) * P[1][2]
+        P[2][2] = (1.0 - gain) ** 2 * P[2][2] + gain * gain * r
 
     def _weak_fix(self, obs: Observation) -> None:
         """An RTK fixed position unreliable only by its geometry (HDOP at or above ``weak_hdop``: the
