@@ -17,18 +17,21 @@ import numpy as np
 from hybridtrack.errors import ObservationError
 from hybridtrack.geo import fix_to_utm
 from hybridtrack.trackers.base import MAX_SPEED, Observation
+from hybridtrack.trackers.heading import RTK_FIXED, HeadingBias, HeadingParams
 from hybridtrack.units import G, course_deg_to_yaw, wrap_angle
 
 N_WAYPOINTS = 30  # the paper's global path: 30 map points, 1 m apart
 LEFT_LINE, RIGHT_LINE = 2, 3  # the lane pipeline's labels of the ego lane's lines (lanes.pipeline.LANE_LABELS)
-RTK_FIXED = 4  # GGA fix quality of an RTK fixed solution (sensors.nmea's, not imported: it loads pynmea2)
-RTK_FLOAT = 5  # ... and of an RTK float one
+RTK_FLOAT = 5  # GGA fix quality of an RTK float solution (RTK_FIXED: 4, in trackers/heading.py)
 
 
 @dataclass(frozen=True)
 class LocalizationParams:
     max_gnss_age: float = 0.5  # [s] older fixes are stale
     max_imu_age: float = 0.1  # [s]
+    # beyond the paper (stanley-plus): the IMU yaw at the cycle's time, without the bias the RTK track shows
+    yaw_to_now: bool = False  # the IMU yaw carried on to the cycle's time with its yaw rate
+    heading: HeadingParams | None = None  # the IMU yaw's bias learned from the RTK track (trackers/heading.py)
 
 
 class Pose(NamedTuple):  # a tuple: made every cycle, several times faster than a frozen dataclass
@@ -69,8 +72,11 @@ def gnss_pose(obs: Observation, lever_x: float, utm_zone: int, params: Localizat
     yaw = imu.yaw - yaw_offset if yaw_offset else imu.yaw
     if not math.isfinite(yaw):
         raise ObservationError(f"IMU yaw is not finite: {yaw}")
-    if obs.t - imu.stamp > params.max_imu_age:
-        raise ObservationError(f"IMU data is stale ({obs.t - imu.stamp:.2f} s old)")
+    imu_age = obs.t - imu.stamp
+    if imu_age > params.max_imu_age:
+        raise ObservationError(f"IMU data is stale ({imu_age:.2f} s old)")
+    if params.yaw_to_now and imu_age > 0.0:
+        yaw += imu.yaw_rate * imu_age  # a sample 10 ms old lags 0.1 deg in a 53 m curve at 30 km/h
     if fix is None or fix.stamp is None:
         raise ObservationError("no GNSS fix yet")
     if not fix.has_position:
@@ -126,23 +132,36 @@ class GpsPathClient:
     """What both GPS trackers do first each cycle: the pose from GNSS and IMU, its station on the
     HD map (followed from the last one), and the map's 30 waypoints ahead of it."""
 
-    def __init__(self, hdmap, lever_x: float, utm_zone: int, params: LocalizationParams | None = None):
+    def __init__(self, hdmap, lever_x: float, utm_zone: int, params: LocalizationParams | None = None,
+                 rear_slip_gain: float = 0.0):
         self.hdmap = hdmap
         self.lever_x = lever_x
         self.utm_zone = utm_zone
-        self.params = params or LocalizationParams()
+        self.params = params = params or LocalizationParams()
         self.pose_source = None  # a callable obs -> Pose instead of the GNSS pose (the hybrid's dead reckoning)
+        self.heading = None if params.heading is None else HeadingBias(lever_x, rear_slip_gain, utm_zone,
+                                                                        params.heading)
         self.reset()
 
     def reset(self, station: float | None = None) -> None:
-        """Forget the map match (or keep ``station`` [m] as the one to follow from)."""
+        """Forget the map match (or keep ``station`` [m] as the one to follow from). A fresh start
+        (no station) forgets what the RTK track taught of the IMU's bias too; a restart under way
+        (the hybrid's bumpless switch, which keeps the station) keeps it: the IMU is the same."""
         self.s: float | None = station  # [m] the station last matched
+        if station is None and self.heading is not None:
+            self.heading.reset()
 
     def locate(self, obs: Observation):
         """(pose, rows, lo): the map's 30 waypoints ahead are rows[lo : lo + 30] (UTM, see
         ``HDMap.waypoints``); raises ObservationError or PathError."""
-        src = self.pose_source
-        pose = gnss_pose(obs, self.lever_x, self.utm_zone, self.params) if src is None else src(obs)
+        src, heading = self.pose_source, self.heading
+        if heading is not None:
+            hd = self.hdmap
+            heading.update(obs, float(hd.bank[hd.index(self.s)]) if self.s is not None else 0.0)
+        if src is None:
+            pose = gnss_pose(obs, self.lever_x, self.utm_zone, self.params, heading.bias if heading else 0.0)
+        else:
+            pose = src(obs)
         s = follow(self.hdmap, pose.x, pose.y, self.s, 4.0 if self.s is not None else 8.0).s
         self.s = s
         return (pose, *self.hdmap.waypoints(s, N_WAYPOINTS))
@@ -156,7 +175,7 @@ class MapFollower:
 
     def _follow(self, hdmap, vehicle, localization: LocalizationParams | None) -> None:
         """Set up the map match (before the algorithm's ``__init__``, which resets)."""
-        self.client = GpsPathClient(hdmap, vehicle.gnss_x, hdmap.utm_zone, localization)
+        self.client = GpsPathClient(hdmap, vehicle.gnss_x, hdmap.utm_zone, localization, vehicle.rear_slip_gain)
 
     def reset(self, steer: float = 0.0, station: float | None = None) -> None:
         """As ``Tracker.reset``; ``station`` [m]: keep following the map from there."""

@@ -31,8 +31,14 @@ The gains start from physical quantities (k = 1/s, the cross-track error's time 
 k_soft = 1 m/s; k_yaw = the steering's delay plus one control period, 0.18 s; delay = its dead
 time plus lag, 0.13 s) and were then tuned on generated roads below road seed 1000
 (``tools/tune_stanley_plus.py``, docs/trackers.md): k = 0.3/s, k_yaw = 0.05 s, no prediction;
-then, with those gains, preview 0.35 s (the actuator's dead time and lag, 0.13 s, plus about half
-the 0.7 s its rate limit needs to swing 20 deg between a roundabout's arcs) and window 0.35 s.
+then, with those gains, preview 0.35 s (the actuator's dead time and lag, 0.13 s, plus about a
+third of the 0.7 s its rate limit needs to swing 20 deg between a roundabout's arcs) and window
+0.35 s, which became 0.2 s when the pose below came in.
+
+Its pose (beyond ``stanley-gps``'s, ``LOCALIZATION``): the IMU yaw carried on to the cycle's time
+with the yaw rate (a sample 10 ms old lags 0.09 deg in a 53 m curve at 30 km/h) and without the
+bias the RTK track shows (``trackers/heading.py``): with a cross-track gain of 0.3/s, a heading
+error b holds the car v b / k off the path, 6 cm for 0.1 deg at 40 km/h.
 """
 
 from __future__ import annotations
@@ -45,6 +51,7 @@ import numpy as np
 
 from hybridtrack.errors import MapError, ObservationError
 from hybridtrack.trackers.base import Observation, SteeringCommand, require_map
+from hybridtrack.trackers.heading import HEADING
 from hybridtrack.trackers.localization import N_WAYPOINTS, LocalizationParams, MapFollower
 from hybridtrack.trackers.spline import nearest_sample
 from hybridtrack.units import wrap_angle
@@ -63,7 +70,7 @@ class StanleyPlusParams:
     delay: float | None = 0.0  # [s] the pose is predicted this far ahead (None: dead time + lag)
     feedforward: bool = True  # the front tyres' slip angle, (K_us + g_r) v^2 kappa
     preview: float | None = 0.35  # [s] kinematic feedforward previewed this far (None: Hoffmann's heading term alone)
-    window: float = 0.35  # [s] the kinematic feedforward averaged over this time, centred on the preview
+    window: float = 0.2  # [s] the kinematic feedforward averaged over this time, centred on the preview
     step: float = 0.1  # [m] resampling of the map points
 
     def __post_init__(self):
@@ -74,6 +81,7 @@ class StanleyPlusParams:
 
 
 STANLEY_PLUS = StanleyPlusParams()
+LOCALIZATION = LocalizationParams(yaw_to_now=True, heading=HEADING)
 
 
 class StanleyPlusGps(MapFollower):
@@ -94,7 +102,7 @@ class StanleyPlusGps(MapFollower):
 
     def __init__(self, vehicle: VehicleParams, hdmap: HDMap, params: StanleyPlusParams | None = None,
                  localization: LocalizationParams | None = None):
-        self._follow(require_map(hdmap, self.name), vehicle, localization)
+        self._follow(require_map(hdmap, self.name), vehicle, localization if localization is not None else LOCALIZATION)
         self.vehicle = vehicle
         self.p = p = params if params is not None else STANLEY_PLUS
         self.rate_hz = p.rate_hz

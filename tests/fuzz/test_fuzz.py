@@ -10,6 +10,7 @@ from __future__ import annotations
 import contextlib
 import copy
 import dataclasses
+import functools
 import math
 from importlib import resources
 from pathlib import Path
@@ -271,11 +272,17 @@ def _observation(data, t: float, hd) -> Observation:
                        last_steer=data.draw(st.one_of(st.floats(-0.6, 0.6), st.just(math.nan))), steer_angle=angle)
 
 
+@functools.cache
+def _hdmap(name: str):
+    """A scene's map, loaded once: the trackers only read it, and loading it each case took most of the time."""
+    return load_scenario(name).hdmap
+
+
 @SLOW
 @given(data=st.data(), name=st.sampled_from(["pp-vision", "pp-gps", "stanley-gps", "hybrid-paper", "hybrid",
                                              "stanley-plus", "pp-plus", "pp-plus-vision", "mpc-gps"]))
 def test_every_tracker_and_the_observer_on_random_observation_sequences(data, name):
-    hd = load_scenario(data.draw(st.sampled_from(["straight", "roundabout"]))).hdmap
+    hd = _hdmap(data.draw(st.sampled_from(["straight", "roundabout"])))
     trk = make_tracker(name, CAR, hd)
     trk.reset(0.0)
     t = 0.0
