@@ -56,6 +56,13 @@ class HeadingParams:
 HEADING = HeadingParams()
 
 
+def rear_slip(gain: float, speed: float, yaw_rate: float, bank: float) -> float:
+    """[rad] the rear axle's slip angle, modelled (linear tyres): ``gain`` [rad / (m/s^2)] times the
+    lateral force its tyres carry per mass, the centripetal acceleration v r less the pull of
+    gravity down the road's bank."""
+    return gain * (speed * yaw_rate - G * math.sin(bank))
+
+
 class HeadingBias:
     """The IMU yaw's bias [rad] (``bias``; subtract it from the yaw), from the RTK track and the
     wheel odometry, updated once a cycle with that cycle's observation (``update``)."""
@@ -97,7 +104,7 @@ class HeadingBias:
                 else:
                     self._integrate(last, imu.stamp, imu.yaw, imu.yaw_rate, v, bank)
             self._last = (imu.stamp, imu.yaw, imu.yaw_rate, v)
-            self._odo.append((imu.stamp, self._ox, self._oy, self._slip(v, imu.yaw_rate, bank)))
+            self._odo.append((imu.stamp, self._ox, self._oy, rear_slip(self.rear_slip_gain, v, imu.yaw_rate, bank)))
             while imu.stamp - self._odo[0][0] > self.p.max_window + 1.0:
                 self._odo.popleft()
         fix = obs.gnss
@@ -106,15 +113,12 @@ class HeadingBias:
         self._fix_t = fix.stamp
         self._take_fix(fix)
 
-    def _slip(self, v: float, r: float, bank: float) -> float:
-        return self.rear_slip_gain * (v * r - G * math.sin(bank))
-
     def _integrate(self, last, stamp: float, yaw: float, r: float, v: float, bank: float) -> None:
         """The antenna's odometry from the last sample to this one (their velocities averaged)."""
         dt = stamp - last[0]
         vx = vy = 0.0
         for yaw_k, r_k, v_k in ((last[1], last[2], last[3]), (yaw, r, v)):
-            slip = self._slip(v_k, r_k, bank)
+            slip = rear_slip(self.rear_slip_gain, v_k, r_k, bank)
             fwd, side = v_k * math.cos(slip), -v_k * math.sin(slip) + r_k * self.lever_x  # body frame
             c, s = math.cos(yaw_k), math.sin(yaw_k)
             vx += c * fwd - s * side
@@ -189,10 +193,9 @@ class HeadingBias:
             if self._refused_run < p.relearn:
                 return
             self.bias, self.var, self._refused_run = z, noise, 0  # a step of the bias: learned afresh
-            self.windows += 1
-            return
-        self._refused_run = 0
-        gain = self.var / total
-        self.bias += gain * innovation
-        self.var *= 1.0 - gain
+        else:
+            self._refused_run = 0
+            gain = self.var / total
+            self.bias += gain * innovation
+            self.var *= 1.0 - gain
         self.windows += 1

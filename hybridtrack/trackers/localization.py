@@ -17,8 +17,8 @@ import numpy as np
 from hybridtrack.errors import ObservationError
 from hybridtrack.geo import fix_to_utm
 from hybridtrack.trackers.base import MAX_SPEED, Observation
-from hybridtrack.trackers.heading import RTK_FIXED, HeadingBias, HeadingParams
-from hybridtrack.units import G, course_deg_to_yaw, wrap_angle
+from hybridtrack.trackers.heading import RTK_FIXED, HeadingBias, HeadingParams, rear_slip
+from hybridtrack.units import course_deg_to_yaw, wrap_angle
 
 N_WAYPOINTS = 30  # the paper's global path: 30 map points, 1 m apart
 LEFT_LINE, RIGHT_LINE = 2, 3  # the lane pipeline's labels of the ego lane's lines (lanes.pipeline.LANE_LABELS)
@@ -420,7 +420,7 @@ class DeadReckoning:
         map's, where the filter is); on a 4.7 deg bank that is 0.8 m/s^2, a 0.23 deg course error that
         the filter would otherwise learn as the IMU's bias and carry off the bank."""
         bank = float(self.hdmap.bank[self.hdmap.index(self.s)]) if self.s is not None else 0.0
-        return self.rear_slip_gain * (obs.speed * obs.imu.yaw_rate - G * math.sin(bank))
+        return rear_slip(self.rear_slip_gain, obs.speed, obs.imu.yaw_rate, bank)
 
     def _straight_in_view(self, proj) -> bool:
         """Whether the road from the car to the top view's far edge is straighter than

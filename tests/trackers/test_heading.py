@@ -92,7 +92,7 @@ def test_a_frozen_fix_teaches_nothing():
     assert est.windows == 0 and est.bias == 0.0
 
 
-def test_float_and_stale_fixes_are_not_used():
+def test_rtk_float_fixes_are_not_used():
     est = drive(lambda t: math.radians(0.3), tamper=lambda t, ant, q: (ant, 5))
     assert est.windows == 0
 
