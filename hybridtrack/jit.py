@@ -15,11 +15,16 @@ import functools
 from collections.abc import Callable
 
 
-def jit(fn: Callable) -> Callable:
+def jit(fn: Callable | None = None, *, nogil: bool = False) -> Callable:
     """``fn`` compiled by numba (nopython, cached) when first called; ``.py`` is ``fn`` itself.
+    ``@jit(nogil=True)``: the compiled function runs without Python's lock (for a loop long enough
+    to run on a thread of its own: the PNG encoder, bags/png.py); the per-cycle loops keep it, as
+    releasing it costs more than they do.
 
     A compiled function may call other ``jit`` functions of its module: they are compiled first
     and take their names' places in the module (numba resolves them there)."""
+    if fn is None:
+        return functools.partial(jit, nogil=nogil)
 
     @functools.wraps(fn)
     def call(*args):
@@ -28,6 +33,7 @@ def jit(fn: Callable) -> Callable:
 
     call.py = fn
     call.dispatcher = None
+    call.nogil = nogil
     return call
 
 
@@ -40,7 +46,7 @@ def _compiled(wrapper: Callable):
             dep = names.get(name)
             if hasattr(dep, "dispatcher") and hasattr(dep, "py"):
                 names[name] = _compiled(dep)
-        dispatcher = njit(cache=True)(wrapper.py)
+        dispatcher = njit(cache=True, nogil=wrapper.nogil)(wrapper.py)
         dispatcher.py, dispatcher.dispatcher = wrapper.py, dispatcher  # it may stand in for the wrapper
         wrapper.dispatcher = dispatcher
     return wrapper.dispatcher

@@ -10,6 +10,7 @@ than zlib's. Any PNG decoder reads it back byte for byte (tests/bags/test_png.py
 
 from __future__ import annotations
 
+import functools
 import struct
 import zlib
 
@@ -96,7 +97,7 @@ def _emit(value, n, out, pos, acc, nbits, code, size, len_sym, len_extra, len_bi
             left -= length
 
 
-@jit
+@jit(nogil=True)  # runs on the recorder's encoding thread (bags/recorder.py)
 def _deflate_runs(flat, words, height, width, code, size, len_sym, len_extra, len_bits, out):
     """The zlib body (one fixed-Huffman deflate block) of the PNG stream of a grey image, each row
     a filter byte 0 and its pixels. Returns the bytes written to ``out`` and the stream's Adler-32."""
@@ -151,18 +152,85 @@ def _chunk(kind: bytes, data: bytes) -> bytes:
     return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
 
 
+def _crc_table() -> np.ndarray:
+    """CRC-32 (zlib's, the PNG chunks') one byte at a time: the table of RFC 1952, section 8."""
+    table = np.zeros(256, dtype=np.int64)
+    for n in range(256):
+        c = n
+        for _ in range(8):
+            c = (0xEDB88320 ^ (c >> 1)) if c & 1 else c >> 1
+        table[n] = c
+    return table
+
+
+_CRC = _crc_table()
+_IEND = np.frombuffer(_chunk(b"IEND", b""), dtype=np.uint8)
+
+
+@functools.lru_cache(maxsize=8)
+def _head(height: int, width: int) -> np.ndarray:
+    """A grey PNG's bytes before its image data: the signature, IHDR, then the IDAT chunk's length
+    (filled in later), its type and the zlib header (deflate, 32 kB window, no dictionary)."""
+    ihdr = _chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, 8, 0, 0, 0, 0))
+    return np.frombuffer(b"\x89PNG\r\n\x1a\n" + ihdr + b"\x00\x00\x00\x00IDAT\x78\x01", dtype=np.uint8)
+
+
+@jit
+def _crc32(data, start, end, table):
+    c = 0xFFFFFFFF
+    for i in range(start, end):
+        c = table[(c ^ data[i]) & 255] ^ (c >> 8)
+    return c ^ 0xFFFFFFFF
+
+
+@jit
+def _put32(out, pos, value):  # big-endian, as PNG has it
+    out[pos], out[pos + 1] = value >> 24, (value >> 16) & 255
+    out[pos + 2], out[pos + 3] = (value >> 8) & 255, value & 255
+
+
+@jit(nogil=True)  # the recorder's encoding thread: a batch of images in one call, one release of Python's lock
+def _png_slots(pool, slots, rows, starts, head, iend, crc, code, size, len_sym, len_extra, len_bits, outs, sizes):
+    """The PNG file of each image ``pool[slots[j]]`` written into ``outs[r]`` from ``starts[r]`` on,
+    r = ``rows[j]``, its length into ``sizes[r]``."""
+    height, width = pool.shape[1], pool.shape[2]
+    for j in range(len(slots)):
+        k, r = slots[j], rows[j]
+        out, p = outs[r], starts[r]
+        out[p : p + len(head)] = head
+        body = p + len(head)
+        flat = pool[k].reshape(-1)
+        words = flat[: len(flat) // 8 * 8].view(np.uint64)
+        n, adler = _deflate_runs(flat, words, height, width, code, size, len_sym, len_extra, len_bits, out[body:])
+        _put32(out, body + n, adler)
+        _put32(out, body - 10, n + 6)  # the IDAT chunk's length: zlib header, stream, Adler-32
+        _put32(out, body + n + 4, _crc32(out, body - 6, body + n + 4, crc))  # over its type and data
+        end = body + n + 8
+        out[end : end + len(iend)] = iend
+        sizes[r] = end + len(iend) - p
+
+
+def png_bound(height: int, width: int) -> int:
+    """The longest PNG file of an image of this size that this encoder writes (nine bits a byte at worst)."""
+    return height * (width + 1) * 9 // 8 + 128
+
+
+def encode_slots(pool: np.ndarray, slots: np.ndarray, rows: np.ndarray, starts: np.ndarray, outs: np.ndarray,
+                 sizes: np.ndarray) -> None:
+    """The PNG files of the images ``pool[slots]`` (a 3-D uint8 array, C order), each into its row
+    ``rows[j]`` of ``outs`` from ``starts[row]`` on (each row ``png_bound`` longer than that), their
+    lengths into ``sizes[row]``; the encoding runs without Python's lock."""
+    _png_slots(pool, slots, rows, starts, _head(*pool.shape[1:]), _IEND, _CRC, *_TABLES, outs, sizes)
+
+
 def encode_png(image: np.ndarray) -> bytes:
     """The PNG (8-bit grey) of a 2-D uint8 image, lossless."""
     if image.ndim != 2 or image.dtype != np.uint8 or 0 in image.shape:
         raise ValueError(f"a label image is a non-empty 2-D uint8 array, not {image.dtype} of shape {image.shape}")
-    height, width = image.shape
-    flat = np.ascontiguousarray(image).reshape(-1)
-    words = flat[: len(flat) // 8 * 8].view(np.uint64)
-    out = np.empty(height * (width + 1) * 9 // 8 + 64, dtype=np.uint8)
-    n, adler = _deflate_runs(flat, words, height, width, *_TABLES, out)
-    idat = b"\x78\x01" + out[:n].tobytes() + struct.pack(">I", adler)
-    ihdr = struct.pack(">IIBBBBB", width, height, 8, 0, 0, 0, 0)
-    return b"\x89PNG\r\n\x1a\n" + _chunk(b"IHDR", ihdr) + _chunk(b"IDAT", idat) + _chunk(b"IEND", b"")
+    out, size = np.empty((1, png_bound(*image.shape)), dtype=np.uint8), np.zeros(1, dtype=np.int64)
+    zero = np.zeros(1, dtype=np.int64)
+    encode_slots(np.ascontiguousarray(image)[None], zero, zero, zero, out, size)
+    return out[0, : size[0]].tobytes()
 
 
 def _decode_table(code: np.ndarray, size: np.ndarray, bits: int) -> np.ndarray:

@@ -3,10 +3,14 @@ the Simulator with sinks (docs/recording.md)."""
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import shutil
 import struct
+import threading
+from collections import defaultdict, deque
+from io import BytesIO
 from pathlib import Path
 
 import cv2
@@ -22,12 +26,15 @@ from hybridtrack.bags.messages import (
     TOPICS,
     Cdr,
     Topics,
+    choice,
+    command,
     header,
+    imu_yaw,
     new,
     stamped,
     typestore,
 )
-from hybridtrack.bags.png import encode_png
+from hybridtrack.bags.png import encode_png, encode_slots, png_bound
 from hybridtrack.errors import HybridtrackError
 from hybridtrack.maps.geometry import SAMPLE_SPACING
 from hybridtrack.sensors.camera import CameraModel
@@ -37,7 +44,8 @@ POSE_EVERY = 0.05  # [s] truth and tf: 20 Hz
 GPS_PATH_EVERY = 0.5  # [s] the map's path ahead: 2 Hz
 CAMERA_INFO_EVERY = 1.0  # [s]
 VISION_PATH_EVERY = 0.1  # [s] the lane pipeline's path: at most 10 Hz (every frame's is in the label images)
-_ZEROS9 = (0.0,) * 9
+IMAGE_WRITE_DELAY = 0.5  # [s] of the drive: a label image goes into the bag this long after it arrives (its PNG
+# is made meanwhile on the encoding thread); its log time is still its arrival
 MARKING_COLOURS = {0: (0.5, 0.5, 0.5, 0.4), 1: (1.0, 1.0, 1.0, 1.0), 2: (1.0, 1.0, 1.0, 0.7), 3: (0.8, 0.8, 0.6, 0.5)}
 
 
@@ -68,20 +76,24 @@ def run_meta(sim) -> dict:
 
 # an MCAP Message record's head (opcode 5, its length, then channel id, sequence, log and publish time)
 _MCAP_MESSAGE = struct.Struct("<BQHIQQ")
+_CHUNK_HEAD = struct.Struct("<QQQII")  # a Chunk record's first fields: times, uncompressed size, CRC 0, compression
 _CHUNK_BYTES = 2**20  # rosbags' McapWriter closes a chunk past this
+_DEFINITIONS: dict = {}  # (type store, message type) -> (the store, kept alive; definition; RIHS01 hash)
 
 
 class BagSink:
     """A ROS 2 bag folder in MCAP storage (replaced if it exists), written with rosbags' Writer.
 
-    ``write`` is the writer's own ``Writer.write`` and ``McapWriter.write`` in one step, for the
-    connections this sink added: the same bookkeeping, the record's head in one ``struct`` pack
-    (rosbags checks the connection against its list and packs six fields one by one: about 5 us
-    a message, this 1). The bag is byte for byte the one rosbags writes (tests/bags)."""
+    ``write`` does what rosbags' ``Writer.write`` and ``McapWriter.write`` do, for the connections
+    this sink added, in fewer steps: a message is its record (the head in one ``struct`` pack) and
+    its entry in the chunk's message index; the counts and first and last times are taken from that
+    index once a chunk (rosbags checks the connection against its list, updates seven counters
+    and packs six fields one by one: about 5 us a message, this under 1). The bag is byte for byte
+    the one rosbags writes (tests/bags)."""
 
     def __init__(self, path: str | Path):
         self.path = Path(path)
-        self.writer, self.conn = None, {}
+        self.writer, self.conn, self.cid = None, {}, {}
 
     def open(self, store) -> None:
         from rosbags.rosbag2 import StoragePlugin, Writer
@@ -93,46 +105,206 @@ class BagSink:
         self.writer.open()
         self.store = store
         st = self.writer.storage  # rosbags' own write where its storage is not the one this fast path knows
-        known = all(hasattr(st, a) for a in ("chunk", "channel_stats", "message_start_time", "close_chunk")) and all(
+        known = all(hasattr(st, a) for a in ("chunk", "chunks", "bio", "compressor", "compression", "channel_stats",
+                                             "message_start_time")) and all(
             hasattr(self.writer, a) for a in ("counts", "min_timestamp", "max_timestamp"))
         self.write = self._write if known and self.writer.compression_mode.name == "NONE" else self._write_rosbags
+        if known:
+            self._chunk_opened()
 
     def add(self, topic: str, msgtype: str) -> None:
-        self.conn[topic] = self.writer.add_connection(topic, msgtype, typestore=self.store)
+        key = (id(self.store), msgtype)  # a type's definition and hash, made once (rosbags makes them every time)
+        if key not in _DEFINITIONS:
+            _DEFINITIONS[key] = (self.store, self.store.generate_msgdef(msgtype, ros_version=2)[0],
+                                 self.store.hash_rihs01(msgtype))
+        _, msgdef, rihs01 = _DEFINITIONS[key]
+        self.conn[topic] = self.writer.add_connection(topic, msgtype, msgdef=msgdef, rihs01=rihs01)
+        self.cid[topic] = self.conn[topic].id
 
     def _write_rosbags(self, topic: str, ns: int, data: bytes) -> None:
         self.writer.write(self.conn[topic], ns, data)
 
     def _write(self, topic: str, ns: int, data: bytes) -> None:
-        cid = self.conn[topic].id
-        w = self.writer  # rosbags' Writer.write and McapWriter.write, as they do it
-        w.counts[cid] += 1
-        if ns < w.min_timestamp:
-            w.min_timestamp = ns
-        if ns > w.max_timestamp:
-            w.max_timestamp = ns
-        st = w.storage
-        chunk = st.chunk
-        if ns < st.message_start_time:
-            st.message_start_time = ns
-        if ns > st.message_end_time:
-            st.message_end_time = ns
-        st.channel_stats[cid] += 1
-        if ns < chunk.message_start_time:
-            chunk.message_start_time = ns
-        if ns > chunk.message_end_time:
-            chunk.message_end_time = ns
-        bio = chunk.bio
-        chunk.msgs[cid].append((ns, bio.tell()))
+        cid, bio = self.cid[topic], self.bio
+        self.msgs[cid].append((ns, bio.tell()))
         bio.write(_MCAP_MESSAGE.pack(5, 22 + len(data), cid, 0, ns, ns))
         bio.write(data)
         if bio.tell() > _CHUNK_BYTES:
-            st.close_chunk()
+            self._close_chunk()
+
+    def _close_chunk(self) -> None:
+        """rosbags' ``McapWriter.close_chunk`` (the chunk, its message indexes, its index entry), each
+        message index packed in one step (rosbags packs its entries two numbers at a time)."""
+        self._count_chunk()
+        st = self.writer.storage
+        chunk = st.chunk
+        size = chunk.bio.tell()
+        data = st.compressor(chunk.bio.getvalue())
+        kind = st.compression.encode()
+        rec = _CHUNK_HEAD.pack(chunk.message_start_time, chunk.message_end_time, size, 0, len(kind)) + kind
+        rec += struct.pack("<Q", len(data)) + data
+        chunk_start = st.bio.tell()
+        st.bio.write(b"\x06" + struct.pack("<Q", len(rec)) + rec)
+        chunk_end = st.bio.tell()
+        offsets = []
+        for cid, msgs in chunk.msgs.items():
+            offsets.append((cid, st.bio.tell()))
+            index = struct.pack(f"<HI{2 * len(msgs)}Q", cid, 16 * len(msgs), *itertools.chain.from_iterable(msgs))
+            st.bio.write(b"\x07" + struct.pack("<Q", len(index)) + index)
+        entry = BytesIO()
+        entry.write(struct.pack("<QQQQI", chunk.message_start_time, chunk.message_end_time, chunk_start,
+                                chunk_end - chunk_start, 10 * len(offsets)))
+        for cid, offset in offsets:
+            entry.write(struct.pack("<HQ", cid, offset))
+        entry.write(struct.pack("<QI", st.bio.tell() - chunk_end, len(kind)) + kind
+                    + struct.pack("<QQ", len(data), size))
+        st.chunks.append(entry)
+        st.chunk = type(chunk)(2**63 - 1, 0, BytesIO(), defaultdict(list))
+        self._chunk_opened()
+
+    def _chunk_opened(self) -> None:
+        chunk = self.writer.storage.chunk
+        self.bio, self.msgs = chunk.bio, chunk.msgs
+
+    def _count_chunk(self) -> None:
+        """The counts and first and last times rosbags keeps message by message, from the chunk's index."""
+        w = self.writer
+        st, chunk = w.storage, w.storage.chunk
+        for cid, msgs in chunk.msgs.items():
+            first, last = min(msgs)[0], max(msgs)[0]
+            w.counts[cid] += len(msgs)
+            st.channel_stats[cid] += len(msgs)
+            chunk.message_start_time = min(chunk.message_start_time, first)
+            chunk.message_end_time = max(chunk.message_end_time, last)
+        st.message_start_time = min(st.message_start_time, chunk.message_start_time)
+        st.message_end_time = max(st.message_end_time, chunk.message_end_time)
+        w.min_timestamp = min(w.min_timestamp, chunk.message_start_time)
+        w.max_timestamp = max(w.max_timestamp, chunk.message_end_time)
 
     def close(self) -> None:
         if self.writer is not None:
+            if self.write == self._write and self.bio.tell():
+                self._close_chunk()
             self.writer.close()
             self.writer = None
+
+
+_POOLS: list = []  # (images, streams) of the encoding threads that have ended, for the next ones
+
+
+class PngThread:
+    """Label images to PNG on a thread of their own while the drive goes on (rosbag2's recorder,
+    too, writes on a thread of its own). The images live in a pool: the oracle camera draws each
+    frame straight into a free one (``OracleSegmenter.detach``), so no image is copied; the thread
+    takes them in batches and writes each one's whole message (the CDR head given with it, then the
+    PNG) into a row of its own, in one call that runs without Python's lock (png.py). The drive
+    gives up the lock about once a batch and waits for the encoding only where no core is free; an
+    image is free again once encoded (few images in use: the ones drawn stay in the caches), a row
+    once its message is written."""
+
+    SLOTS = 48  # images and rows at most (an image 1 MB, the rows above the horizon never touched)
+    BATCH = 4
+    HEAD = 256  # [bytes] room for a message's CDR head before its PNG
+
+    def __init__(self, height: int, width: int):
+        self.shape = (height, width)
+        # the images and rows of a recording before, if there is one: their pages are in memory already (first
+        # touched, a fresh image's 300 pages cost several ms), and its images above the horizon still all zeros
+        spare = next((p for p in _POOLS if p[0].shape[1:] == self.shape), None)
+        if spare is not None:
+            _POOLS.remove(spare)
+        else:
+            spare = (np.zeros((self.SLOTS, height, width), dtype=np.uint8),
+                     np.empty((self.SLOTS, self.HEAD + png_bound(height, width)), dtype=np.uint8))  # a few kB used
+        self.pool, self.outs = spare
+        self.images = [self.pool[k] for k in range(self.SLOTS)]
+        self.starts = np.zeros(self.SLOTS, dtype=np.int64)
+        self.sizes = np.zeros(self.SLOTS, dtype=np.int64)
+        self.free = list(range(self.SLOTS - 1, -1, -1))  # images, taken from the end and given back to it
+        self.free_rows = list(range(self.SLOTS - 1, -1, -1))
+        self.dirty = [False] * self.SLOTS  # an image copied in: painted above the horizon, maybe
+        self.done = [False] * self.SLOTS  # per row
+        self.encoding: deque = deque()  # (image, row) submitted, in order
+        self.pending: deque = deque()  # the same, not yet taken by the thread
+        self.cv = threading.Condition()
+        self.closed = self.urgent = False
+        self.error: BaseException | None = None
+        self.thread = threading.Thread(target=self._run, name="hybridtrack-png", daemon=True)
+        self.thread.start()
+
+    def take(self) -> int | None:
+        """A free image (all zeros above the horizon), or None when all are in use."""
+        encoding, done = self.encoding, self.done
+        while encoding and done[encoding[0][1]]:
+            self.free.append(encoding.popleft()[0])
+        if not self.free or not self.free_rows:
+            return None
+        k = self.free.pop()
+        if self.dirty[k]:
+            self.images[k].fill(0)
+            self.dirty[k] = False
+        return k
+
+    def submit(self, k: int, head: bytes) -> int:
+        """Encodes image ``k`` as a message of ``head`` (CDR, ending in the image's length: 4 bytes) and
+        the PNG; returns the message's row."""
+        r = self.free_rows.pop()
+        self.outs[r, : len(head)] = np.frombuffer(head, dtype=np.uint8)
+        self.starts[r] = len(head)
+        self.done[r] = False
+        self.encoding.append((k, r))
+        self.pending.append((k, r))
+        if len(self.pending) >= self.BATCH:
+            with self.cv:
+                self.cv.notify_all()
+        return r
+
+    def message(self, r: int) -> memoryview:
+        """Row ``r``'s message, once encoded (valid until the row is used again: it is free now)."""
+        if not self.done[r]:
+            with self.cv:
+                while not self.done[r]:
+                    self.urgent = True
+                    self.cv.notify_all()
+                    self.cv.wait()
+        if self.error is not None:
+            raise self.error
+        self.free_rows.append(r)
+        start, size = int(self.starts[r]), int(self.sizes[r])
+        out = self.outs[r]
+        out[start - 4 : start] = np.frombuffer(struct.pack("<I", size), dtype=np.uint8)
+        return memoryview(out[: start + size])
+
+    def close(self) -> None:
+        """Encodes what is left, then ends the thread."""
+        with self.cv:
+            self.closed = True
+            self.cv.notify_all()
+        self.thread.join()
+        for k in range(self.SLOTS):  # clean above the horizon for the next recording
+            if self.dirty[k]:
+                self.images[k].fill(0)
+        _POOLS.append((self.pool, self.outs))
+
+    def _run(self) -> None:
+        cv, pending = self.cv, self.pending
+        while True:
+            with cv:
+                while not (len(pending) >= self.BATCH or (pending and (self.closed or self.urgent))):
+                    if self.closed:
+                        return
+                    cv.wait()
+                jobs = np.array(pending, dtype=np.int64)
+                pending.clear()
+                self.urgent = False
+            try:
+                encode_slots(self.pool, jobs[:, 0], jobs[:, 1], self.starts, self.outs, self.sizes)
+            except Exception as exc:  # noqa: BLE001 (raised on the drive's thread, by message)
+                self.error = exc
+            with cv:
+                for r in jobs[:, 1]:
+                    self.done[r] = True
+                cv.notify_all()
 
 
 class MessageRecorder:
@@ -154,6 +326,7 @@ class MessageRecorder:
     def start(self, sim) -> None:
         for sink in self.sinks:
             sink.open(self.store)
+        self.writes = [sink.write for sink in self.sinks]
         self.open = True
         tp = self.topics
         kinds = {tp.nmea: SENTENCE, tp.fix: "sensor_msgs/msg/NavSatFix", tp.imu: "sensor_msgs/msg/Imu",
@@ -176,7 +349,16 @@ class MessageRecorder:
         self.origin = (float(sim.hdmap.route.x[0]), float(sim.hdmap.route.y[0]))  # the map frame's (0, 0) in UTM
         self.camera = CameraModel.from_vehicle(sim.vehicle)
         self._optical = _quaternion(self.camera.R.T)  # the camera's axes in base_link: x right, y down, z ahead
-        self.frames: list = []  # (arrival, exposure, topic, format, encoded image) in arrival order
+        self.frames: deque = deque()  # (arrival, exposure, topic, format, encoded image or slot, is slot), in order
+        # label images encoded on a thread of their own and written IMAGE_WRITE_DELAY after they arrive (a bag's
+        # bytes do not depend on the thread's timing); to a live view, at once, on this thread
+        oracle = sim.oracle
+        self.png = None
+        if all(isinstance(sink, BagSink) for sink in self.sinks) and getattr(oracle, "owns", None) is not None:
+            self.png = PngThread(oracle.camera.height, oracle.camera.width)
+            self.drawing = self.png.take()  # the slot the oracle draws its next frame into
+            oracle.detach(self.png.images[self.drawing])
+        self.delay = IMAGE_WRITE_DELAY if self.png is not None else 0.0
         self.last_lanes = None
         self.next_pose = self.next_gps_path = self.next_vision = self.next_info = 0.0
         self.last_steer = math.nan
@@ -185,18 +367,27 @@ class MessageRecorder:
 
     def frame(self, arrival: float, frame) -> None:
         if frame.labels is None:  # a camera image (perception enet): JPEG, as a camera driver sends it
-            topic, fmt, data = self.topics.image, "jpeg", _jpeg(frame.image)
-        else:  # a label image: lossless, 0.15 ms a frame (png.py)
-            topic, fmt, data = self.topics.labels, "png", encode_png(frame.labels)
-        self.frames.append((arrival, frame.stamp, topic, fmt, data))  # written when it arrives
+            self.frames.append((arrival, frame.stamp, self.topics.image, "jpeg", _jpeg(frame.image), False))
+        elif self.png is None:  # a label image: lossless PNG, 0.1-0.15 ms a frame (png.py)
+            self.frames.append((arrival, frame.stamp, self.topics.labels, "png", encode_png(frame.labels), False))
+        else:  # on the encoding thread: the oracle draws its next frame into another slot meanwhile
+            png, oracle, image = self.png, self.sim.oracle, frame.labels
+            k = png.take()
+            if k is None:  # every slot in flight: encoded here
+                self.frames.append((arrival, frame.stamp, self.topics.labels, "png", encode_png(image), False))
+                return
+            if oracle.owns(image):
+                oracle.detach(png.images[k])
+                k, self.drawing = self.drawing, k
+            else:  # a frame with a fault painted in (a copy)
+                png.images[k][:] = image
+                png.dirty[k] = True
+            row = png.submit(k, Cdr().header(frame.stamp, CAMERA_FRAME).string("png").count(0).bytes())
+            self.frames.append((arrival, frame.stamp, self.topics.labels, "png", row, True))
 
     def imu(self, t: float, sample) -> None:
-        yaw = sample.yaw  # orientation, its covariance, angular velocity, its covariance, linear acceleration, its
-        # covariance (element 0 = -1: no linear acceleration in this message, as sensor_msgs/Imu defines)
-        self._send(self.topics.imu, t, stamped(
-            sample.stamp, BASE_FRAME, 0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2), *_ZEROS9, 0.0, 0.0,
-            sample.yaw_rate, *_ZEROS9, 0.0, 0.0, 0.0, -1.0, *_ZEROS9[1:]))
-        self._send(self.topics.imu_rpy, t, stamped(sample.stamp, BASE_FRAME, 0.0, 0.0, yaw))
+        self._send(self.topics.imu, t, imu_yaw(sample.stamp, BASE_FRAME, sample.yaw, sample.yaw_rate))
+        self._send(self.topics.imu_rpy, t, stamped(sample.stamp, BASE_FRAME, 0.0, 0.0, sample.yaw))
 
     def nmea(self, t: float, line: str, fix) -> None:
         tp = self.topics
@@ -211,18 +402,16 @@ class MessageRecorder:
         tp, sim = self.topics, self.sim
         self._flush(t)
         self._send(tp.wheel, t, stamped(t, BASE_FRAME, wheel, 0.0, 0.0, 0.0, 0.0, 0.0))
-        steer = float(sim.steer_cmd)
-        if steer != self.last_steer or sim.label[id(sim.driver)] in commands:  # at the driver's rate, or a change
+        steer, driver = float(sim.steer_cmd), sim.driver
+        drove = sim.label[id(driver)] in commands
+        if steer != self.last_steer or drove:  # at the driver's rate, or a change
             self.last_steer = steer
-            self._raw(tp.steering, t, self._command(t, sim.label[id(sim.driver)], sim.safe.label, True, steer, ""))
+            self._send(tp.steering, t, command(t, BASE_FRAME, sim.label[id(driver)], sim.safe.label, True, steer, ""))
         for label, cmd in commands.items():
-            self._raw(tp.commands, t, self._command(t, label, cmd.source or "", cmd.ok,
-                                                    float(cmd.steer) if cmd.ok else 0.0, cmd.reason or ""))
-        driver = sim.driver
-        if sim.label[id(driver)] in commands and getattr(driver, "signals", None) is not None:
-            gps, complex_road, lanes = driver.signals
-            self._raw(tp.choice, t, Cdr().header(t, BASE_FRAME).string(driver.active or "")
-                      .boolean(gps, complex_road, lanes))
+            self._send(tp.commands, t, command(t, BASE_FRAME, label, cmd.source or "", cmd.ok,
+                                               float(cmd.steer) if cmd.ok else 0.0, cmd.reason or ""))
+        if drove and getattr(driver, "signals", None) is not None:
+            self._send(tp.choice, t, choice(t, BASE_FRAME, driver.active or "", *driver.signals))
         lanes = sim.latest_lanes
         fresh = lanes is not None and lanes is not self.last_lanes and lanes.path is not None
         if fresh and t + 1e-9 >= self.next_vision:
@@ -241,17 +430,16 @@ class MessageRecorder:
     def finish(self, sim) -> None:
         if not self.open:
             return
-        self._flush(math.inf)
-        for sink in self.sinks:
-            sink.close()
-        self.open = False
+        try:
+            self._flush(math.inf)
+        finally:
+            if self.png is not None:
+                self.png.close()
+            for sink in self.sinks:
+                sink.close()
+            self.open = False
 
     # --- messages ---
-    @staticmethod
-    def _command(t: float, tracker: str, source: str, ok: bool, steer: float, reason: str) -> Cdr:
-        return (Cdr().header(t, BASE_FRAME).string(tracker).string(source).boolean(ok).floats(steer)
-                .string(reason))
-
     def _raw(self, topic: str, t: float, cdr: Cdr) -> None:
         self._send(topic, t, cdr.bytes())
 
@@ -260,15 +448,19 @@ class MessageRecorder:
 
     def _send(self, topic: str, t: float, data: bytes) -> None:
         ns = round(t * 1e9)
-        for sink in self.sinks:
-            sink.write(topic, ns, data)
+        for write in self.writes:
+            write(topic, ns, data)
         self.count += 1
 
     def _flush(self, t: float) -> None:
-        """Write the camera frames that have arrived by ``t`` (at their arrival times)."""
-        while self.frames and self.frames[0][0] <= t + 1e-9:
-            arrival, exposure, topic, fmt, data = self.frames.pop(0)
-            self._raw(topic, arrival, Cdr().header(exposure, CAMERA_FRAME).string(fmt).octets(data))
+        """Write the camera frames that arrived by ``t`` minus the write delay (at their arrival times)."""
+        frames = self.frames
+        while frames and frames[0][0] + self.delay <= t + 1e-9:
+            arrival, exposure, topic, fmt, data, slot = frames.popleft()
+            if slot:  # the message, made on the encoding thread
+                self._send(topic, arrival, self.png.message(data))
+            else:
+                self._raw(topic, arrival, Cdr().header(exposure, CAMERA_FRAME).string(fmt).octets(data))
 
     def _pose(self, t: float, state) -> None:
         x, y = state.x - self.origin[0], state.y - self.origin[1]

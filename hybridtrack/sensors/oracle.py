@@ -42,6 +42,22 @@ class OracleSegmenter:
         horizon = camera.K[1, 2] - camera.fx * math.tan(camera.pitch)
         self._clear_from = max(0, min(math.floor(horizon) - 1, int(0.55 * camera.height) - 21))
 
+    def owns(self, image: np.ndarray) -> bool:
+        """Whether ``image`` is the one image this segmenter draws every frame into (reuse_image)."""
+        return image is self._image and image is not None
+
+    def detach(self, spare: np.ndarray | None = None) -> None:
+        """The image the last render returned stays the caller's, unchanged: the next render draws
+        into ``spare``, an image this segmenter drew before and the caller has done with (nothing
+        above the horizon), or into a new one. For a caller that reads frames after the next render
+        (the recorder's encoding thread, bags/recorder.py); without reuse_image every frame is new."""
+        if self._image is None:
+            return
+        if spare is not None and (spare.shape != self._image.shape or spare.dtype != np.uint8):
+            raise ValueError(f"a spare label image must be uint8 of shape {self._image.shape}, not {spare.dtype} "
+                             f"of shape {spare.shape}")
+        self._image = spare if spare is not None else np.zeros_like(self._image)
+
     def labels_for(self, s: float, lateral: float) -> dict[int, int]:
         """Boundary index -> CULane label (1..4) for a vehicle at station s, offset ``lateral``."""
         left, right = [], []

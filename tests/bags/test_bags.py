@@ -10,7 +10,19 @@ import pytest
 pytest.importorskip("rosbags", reason="ROS 2 bags need the bags extra (pip install 'hybridtrack[bags]')")
 
 from hybridtrack.bags import recording  # noqa: E402
-from hybridtrack.bags.messages import COMMAND, TOPICS, Cdr, header, new, stamped, typestore  # noqa: E402
+from hybridtrack.bags.messages import (  # noqa: E402
+    CHOICE,
+    COMMAND,
+    TOPICS,
+    Cdr,
+    choice,
+    command,
+    header,
+    imu_yaw,
+    new,
+    stamped,
+    typestore,
+)
 from hybridtrack.bags.replay import BagError, replay  # noqa: E402
 from hybridtrack.errors import HybridtrackError  # noqa: E402
 from hybridtrack.sim import simulate  # noqa: E402
@@ -95,6 +107,11 @@ def test_the_fast_cdr_writer_gives_rosbags_bytes():
         theirs = st.serialize_cdr(new(st, COMMAND, header=header(st, t, frame), tracker=tracker, source=source,
                                       ok=ok, steer=steer, reason=reason), COMMAND)
         assert ours == bytes(theirs)
+        for _ in range(2):  # the layout made, then reused
+            assert command(t, frame, tracker, source, ok, steer, reason) == bytes(theirs)
+            assert choice(t, frame, tracker, ok, not ok, True) == bytes(st.serialize_cdr(new(
+                st, CHOICE, header=header(st, t, frame), active=tracker, gps_reliable=ok, complex_road=not ok,
+                lane_reliable=True), CHOICE))
         v = new(st, "geometry_msgs/msg/Vector3", x=1.5, y=-2.0, z=0.25)
         twist = st.serialize_cdr(new(st, "geometry_msgs/msg/TwistStamped", header=header(st, t, frame),
                                      twist=new(st, "geometry_msgs/msg/Twist", linear=v)),
@@ -110,6 +127,12 @@ def test_the_fast_cdr_writer_gives_rosbags_bytes():
         assert cdr.bytes() == bytes(st.serialize_cdr(path, "nav_msgs/msg/Path"))
         assert Cdr().header(t, frame).poses(t, frame, np.array([[1.0, 1.0], [2.0, 1.0]])).bytes() == cdr.bytes()
         assert stamped(t, frame, 1.5, -2.0, 0.25, 0.0, 0.0, 0.0) == bytes(twist)
+        yaw, rate = 0.3 * t, -0.2
+        sample = new(st, "sensor_msgs/msg/Imu", header=header(st, t, frame),
+                     orientation=new(st, "geometry_msgs/msg/Quaternion", z=math.sin(yaw / 2), w=math.cos(yaw / 2)),
+                     angular_velocity=new(st, "geometry_msgs/msg/Vector3", z=rate),
+                     linear_acceleration_covariance=np.array([-1.0] + [0.0] * 8))
+        assert imu_yaw(t, frame, yaw, rate) == bytes(st.serialize_cdr(sample, "sensor_msgs/msg/Imu"))
         fix = st.serialize_cdr(new(st, "sensor_msgs/msg/NavSatFix", header=header(st, t, frame),
                                    status=new(st, "sensor_msgs/msg/NavSatStatus", status=-1, service=1),
                                    latitude=49.0, longitude=8.4, position_covariance=np.arange(9.0),
@@ -151,6 +174,53 @@ def test_the_sinks_fast_write_gives_the_bag_rosbags_writes(tmp_path, monkeypatch
     assert names == sorted(f.name for f in theirs.iterdir()) and len(names) == 2
     for name in names:
         assert (fast / name).read_bytes() == (theirs / name).read_bytes(), name
+
+
+def test_the_label_images_in_the_bag_are_the_frames_driven(tmp_path, monkeypatch):
+    """Frames with faults painted in (copies of the oracle's), and more frames in flight than the
+    encoding thread has images for (encoded on the drive's thread then): each label image in the
+    bag is the frame the lane pipeline saw, in order, at its arrival time."""
+    from hybridtrack.bags.png import decode_png, encode_png
+    from hybridtrack.bags.recorder import PngThread
+    from hybridtrack.faults import Fault
+
+    monkeypatch.setattr(PngThread, "SLOTS", 16)  # about as many as the frames in flight: now and then none free
+    import hybridtrack.bags.recorder as recorder
+
+    here = []  # the frames encoded on the drive's thread
+    monkeypatch.setattr(recorder, "encode_png", lambda image: here.append(1) or encode_png(image))
+
+    class Frames:  # a tap before the recorder: a copy of every frame
+        def __init__(self):
+            self.seen = []
+
+        def frame(self, arrival, frame):
+            self.seen.append((round(arrival * 1e9), frame.labels.copy()))
+
+        def start(self, sim): ...
+        def imu(self, t, sample): ...
+        def nmea(self, t, line, fix): ...
+        def control(self, t, wheel, state, commands): ...
+        def finish(self, sim): ...
+
+    faults = [Fault("false_blobs", 2.0, 2.0, 3.0), Fault("occlusion", 5.0, 1.0, 0.5)]
+    taps = [Frames()] + recording(tmp_path, "straight", "hybrid", 0)
+    simulate("straight", "hybrid", 0, taps=taps, faults=faults)
+    seen, alone = taps[0].seen, Frames()
+    simulate("straight", "hybrid", 0, taps=[alone], faults=faults)  # the frames of a drive not recorded
+    assert len(alone.seen) == len(seen) and all(
+        np.array_equal(a[1], b[1]) for a, b in zip(alone.seen, seen, strict=True))
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([taps[1].path]) as reader:
+        conns = [c for c in reader.connections if c.topic == TOPICS.labels]
+        stored = [(ts, decode_png(bytes(reader.deserialize(raw, c.msgtype).data)))
+                  for c, ts, raw in reader.messages(connections=conns)]
+    assert len(stored) == len(seen) > 400
+    for (ts, image), (arrival, frame) in zip(stored, seen, strict=True):
+        assert ts == arrival and np.array_equal(image, frame)
+    assert sum(np.count_nonzero(f[:280]) > 0 for _, f in seen) > 10  # blobs painted above the horizon
+    assert 0 < len(here) < len(seen) / 2
 
 
 @pytest.fixture(scope="module")

@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from hybridtrack.bags.png import decode_png, encode_png
+from hybridtrack.bags.png import decode_png, encode_png, encode_slots, png_bound
 from hybridtrack.maps.scenario import load_scenario
 from hybridtrack.sensors.camera import CameraModel
 from hybridtrack.sensors.oracle import OracleSegmenter
@@ -27,6 +27,21 @@ def _label_frames():
     route = sc.hdmap.route
     for i in range(0, len(route.x) - 1, max(1, len(route.x) // 12)):
         yield oracle.render(0.0, route.x[i], route.y[i], route.yaw[i], route.s[i], 0.0).labels.copy()
+
+
+def test_a_batch_encoded_in_place_gives_each_images_png():
+    """The recorder's thread: images of a pool into rows of their own, after a head of any length."""
+    frames = list(_label_frames())[:5]
+    pool = np.stack(frames + [np.full_like(frames[0], 3)])
+    slots, rows = np.array([4, 0, 5, 2]), np.array([1, 3, 0, 2])
+    starts = np.array([7, 0, 64, 13])
+    outs = np.full((4, 64 + png_bound(*pool.shape[1:])), 0xAB, dtype=np.uint8)
+    sizes = np.zeros(4, dtype=np.int64)
+    encode_slots(pool, slots, rows, starts, outs, sizes)
+    for k, r in zip(slots, rows, strict=True):
+        data = outs[r, starts[r] : starts[r] + sizes[r]].tobytes()
+        assert data == encode_png(pool[k]) and np.array_equal(_cv2(data), pool[k])
+        assert np.all(outs[r, : starts[r]] == 0xAB)  # the head before it untouched
 
 
 def test_label_images_round_trip_through_a_general_decoder_and_ours():
