@@ -8,6 +8,7 @@ receiver's sentences. Their definitions travel inside every MCAP file, so any re
 from __future__ import annotations
 
 import functools
+import math
 import struct
 from dataclasses import dataclass
 
@@ -207,6 +208,51 @@ def stamped(t: float, frame: str, *values: float) -> bytes:
                           *values)
 
 
+# after an Imu's yaw rate: its covariance, the linear acceleration and its covariance (element 0 = -1: no linear
+# acceleration in this message, as sensor_msgs/Imu defines)
+_IMU_TAIL = bytes(96) + struct.pack("<d", -1.0) + bytes(64)
+
+
+def imu_yaw(t: float, frame: str, yaw: float, yaw_rate: float) -> bytes:
+    """The CDR bytes of a sensor_msgs/Imu with an orientation of yaw only and a yaw rate, in one pack:
+    the same bytes as ``stamped`` of all its 37 floats (tests/bags)."""
+    packer = _IMUS.get(frame)
+    if packer is None:
+        name = frame.encode() + b"\x00"
+        pad = -(12 + len(name)) % 8
+        packer = _IMUS[frame] = struct.Struct(f"<4siII{len(name)}s{pad}x16xdd72x16xd{len(_IMU_TAIL)}s"), name
+    ns = round(t * 1e9)
+    return packer[0].pack(b"\x00\x01\x00\x00", ns // 1_000_000_000, ns % 1_000_000_000, len(packer[1]), packer[1],
+                          math.sin(yaw / 2), math.cos(yaw / 2), yaw_rate, _IMU_TAIL)
+
+
+def command(t: float, frame: str, tracker: str, source: str, ok: bool, steer: float, reason: str) -> bytes:
+    """The CDR bytes of a hybridtrack_msgs/SteeringCommand: the same as the Cdr writer's, from a
+    layout made once for its strings (only the stamp and the angle change from cycle to cycle)."""
+    key = (frame, tracker, source, bool(ok), reason)
+    packer = _COMMANDS.get(key)
+    if packer is None:
+        head = Cdr().header(0.0, frame).string(tracker).string(source).boolean(ok)
+        head._align(8)
+        tail = _encoded(reason)  # eight-byte aligned after the angle: no padding before it
+        packer = (struct.Struct(f"<4siI{len(head.buf) - 12}sd{len(tail)}s"), bytes(head.buf[12:]), tail)
+        if len(_COMMANDS) < 4096:  # (reasons with numbers in them could be many)
+            _COMMANDS[key] = packer
+    ns = round(t * 1e9)
+    return packer[0].pack(b"\x00\x01\x00\x00", ns // 1_000_000_000, ns % 1_000_000_000, packer[1], steer, packer[2])
+
+
+def choice(t: float, frame: str, active: str, gps: bool, complex_road: bool, lanes: bool) -> bytes:
+    """The CDR bytes of a hybridtrack_msgs/ObserverChoice (the Cdr writer's), its layout made once."""
+    key = (frame, active, bool(gps), bool(complex_road), bool(lanes))
+    packer = _CHOICES.get(key)
+    if packer is None:
+        body = Cdr().header(0.0, frame).string(active).boolean(gps, complex_road, lanes).bytes()
+        packer = _CHOICES[key] = (struct.Struct(f"<4siI{len(body) - 12}s"), body[12:])
+    ns = round(t * 1e9)
+    return packer[0].pack(b"\x00\x01\x00\x00", ns // 1_000_000_000, ns % 1_000_000_000, packer[1])
+
+
 def _encoded(text: str) -> bytes:
     """A CDR string: its length with the NUL, the UTF-8 bytes, the NUL (the short ones cached:
     frame ids, tracker names)."""
@@ -224,4 +270,7 @@ _STRUCT_I = struct.Struct("<I")
 _FLOATS: dict[int, struct.Struct] = {}
 _STRINGS: dict[str, bytes] = {}
 _STAMPED: dict[tuple[str, int], tuple[struct.Struct, bytes]] = {}
+_COMMANDS: dict[tuple, tuple[struct.Struct, bytes, bytes]] = {}
+_IMUS: dict[str, tuple[struct.Struct, bytes]] = {}
+_CHOICES: dict[tuple, tuple[struct.Struct, bytes]] = {}
 _ZEROS = [b"\x00" * n for n in range(8)]

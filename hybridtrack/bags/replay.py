@@ -92,7 +92,7 @@ class ReplayResult:
 
     def write_bag(self, path: str | Path) -> None:
         """The replay's commands (/replay/commands) and observer decisions (/replay/observer) as a bag."""
-        from hybridtrack.bags.messages import CHOICE, COMMAND, Cdr, typestore
+        from hybridtrack.bags.messages import CHOICE, COMMAND, choice, command, typestore
         from hybridtrack.bags.recorder import BagSink
 
         sink = BagSink(path)
@@ -103,12 +103,11 @@ class ReplayResult:
             for name, tr in self.traces.items():
                 for k, t in enumerate(tr.t):
                     ok = math.isfinite(tr.steer[k])
-                    sink.write("/replay/commands", round(t * 1e9), Cdr().header(t, "base_link").string(name)
-                               .string(tr.source[k] or "").boolean(ok).floats(tr.steer[k] if ok else 0.0)
-                               .string(tr.reason[k] or "").bytes())
+                    sink.write("/replay/commands", round(t * 1e9), command(
+                        t, "base_link", name, tr.source[k] or "", ok, tr.steer[k] if ok else 0.0, tr.reason[k] or ""))
                 for t, (active, gps, complex_road, lane) in zip(tr.t, tr.choice, strict=False):
-                    sink.write("/replay/observer", round(t * 1e9), Cdr().header(t, "base_link").string(active)
-                               .boolean(gps).boolean(complex_road).boolean(lane).bytes())
+                    sink.write("/replay/observer", round(t * 1e9), choice(t, "base_link", active, gps, complex_road,
+                                                                            lane))
         finally:
             sink.close()
 
