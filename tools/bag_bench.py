@@ -5,7 +5,8 @@
 Prints, per scenario: the drive's wall time without and with recording (and the ratio), the
 bag's size and message count, and the replay's wall time against the drive's simulated time;
 each time the shortest of N runs (default 3; plain and recorded drives alternate), as a shared
-machine's noise only ever adds.
+machine's noise only ever adds. The drives run on one BLAS thread, as ``hybridtrack sim``,
+``bench`` and ``campaign`` drive them (docs/scale.md).
 """
 
 from __future__ import annotations
@@ -15,12 +16,19 @@ import tempfile
 import time
 from pathlib import Path
 
+from threadpoolctl import threadpool_limits
+
 from hybridtrack.bags import recording
 from hybridtrack.bags.replay import replay
 from hybridtrack.sim import simulate
 
 
 def main() -> None:
+    with threadpool_limits(limits=1):
+        _main()
+
+
+def _main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenario", action="append", help="default: straight, roundabout, tunnel")
     ap.add_argument("--tracker", default="hybrid")

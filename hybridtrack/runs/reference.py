@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from hybridtrack.bags import recording
 from hybridtrack.maps.scenario import Scenario, load_scenario
@@ -54,9 +55,10 @@ def run_one(scenario: str | Scenario, tracker: str, seed: int = 0, perception: s
         sc = load_scenario(scenario)
     shadows = [] if tracker == REFERENCE else [tracker]
     taps = recording(record, sc.name, tracker, seed, live)
-    ref = simulate(sc, REFERENCE, seed, perception=perception, shadows=shadows,
-                   taps=taps if tracker == REFERENCE else None)
-    res = ref if tracker == REFERENCE else simulate(sc, tracker, seed, perception=perception, taps=taps)
+    with threadpool_limits(limits=1):  # one BLAS thread, as bench and campaign drive (scale.executor.run_task)
+        ref = simulate(sc, REFERENCE, seed, perception=perception, shadows=shadows,
+                       taps=taps if tracker == REFERENCE else None)
+        res = ref if tracker == REFERENCE else simulate(sc, tracker, seed, perception=perception, taps=taps)
     record = summarize(res, ref, ref.shadows.get(tracker))
     if plot is not None:
         from hybridtrack.sim.plots import plot_run
