@@ -194,15 +194,21 @@ class Cdr:
         return bytes(self.buf)
 
 
+def _stamped_head(frame: str) -> tuple[str, bytes]:
+    """The ``struct`` format of a CDR Header in ``frame`` up to the eight-byte aligned body (the
+    encapsulation, seconds, nanoseconds, the frame id's length and bytes, the padding), and the id."""
+    name = frame.encode() + b"\x00"
+    return f"<4siII{len(name)}s{-(12 + len(name)) % 8}x", name
+
+
 def stamped(t: float, frame: str, *values: float) -> bytes:
     """The CDR bytes of a message that is a Header and float64s (an IMU sample, a twist, a pose
     stamped), in one pack: the same bytes as ``Cdr().header(t, frame).floats(*values)``."""
     key = (frame, len(values))
     packer = _STAMPED.get(key)
     if packer is None:
-        name = frame.encode() + b"\x00"
-        pad = -(12 + len(name)) % 8
-        packer = _STAMPED[key] = struct.Struct(f"<4siII{len(name)}s{pad}x{len(values)}d"), name
+        head, name = _stamped_head(frame)
+        packer = _STAMPED[key] = struct.Struct(f"{head}{len(values)}d"), name
     ns = round(t * 1e9)
     return packer[0].pack(b"\x00\x01\x00\x00", ns // 1_000_000_000, ns % 1_000_000_000, len(packer[1]), packer[1],
                           *values)
@@ -218,9 +224,8 @@ def imu_yaw(t: float, frame: str, yaw: float, yaw_rate: float) -> bytes:
     the same bytes as ``stamped`` of all its 37 floats (tests/bags)."""
     packer = _IMUS.get(frame)
     if packer is None:
-        name = frame.encode() + b"\x00"
-        pad = -(12 + len(name)) % 8
-        packer = _IMUS[frame] = struct.Struct(f"<4siII{len(name)}s{pad}x16xdd72x16xd{len(_IMU_TAIL)}s"), name
+        head, name = _stamped_head(frame)
+        packer = _IMUS[frame] = struct.Struct(f"{head}16xdd72x16xd{len(_IMU_TAIL)}s"), name
     ns = round(t * 1e9)
     return packer[0].pack(b"\x00\x01\x00\x00", ns // 1_000_000_000, ns % 1_000_000_000, len(packer[1]), packer[1],
                           math.sin(yaw / 2), math.cos(yaw / 2), yaw_rate, _IMU_TAIL)

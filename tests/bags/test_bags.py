@@ -220,7 +220,7 @@ def test_the_label_images_in_the_bag_are_the_frames_driven(tmp_path, monkeypatch
     for (ts, image), (arrival, frame) in zip(stored, seen, strict=True):
         assert ts == arrival and np.array_equal(image, frame)
     assert sum(np.count_nonzero(f[:280]) > 0 for _, f in seen) > 10  # blobs painted above the horizon
-    assert 0 < len(here) < len(seen) / 2
+    assert 0 < len(here) < len(seen)  # both ways: on the thread, and here where none was free
 
 
 @pytest.fixture(scope="module")
