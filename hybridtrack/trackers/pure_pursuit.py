@@ -45,6 +45,8 @@ class PurePursuitParams:
 # values were vision 0.95 / 0.01 / 0.03 at 20 Hz and GPS 2.7 / 0.13 / 0.03 at 10 Hz.
 PP_VISION = PurePursuitParams(rate_hz=20.0, kp=8.0, ki=0.01, kd=0.03)
 PP_GPS = PurePursuitParams(rate_hz=10.0, kp=1.5, ki=0.13, kd=0.03)
+SETTLED = 30.0  # [s] a filter held on one raw angle this long has settled on it (1 / kp <= 0.7 s): a longer dt counts
+# as this long (a dt of 10^6 s would otherwise take 10^7 steps)
 
 
 class PurePursuit:
@@ -99,7 +101,8 @@ class PurePursuit:
             [m/s]
         dt : float, optional
             [s] since the previous call (None: 1 / ``rate_hz``); the filter and the rate limit use it
-            (a dt longer than the filter's period is integrated in steps of at most that period).
+            (a dt longer than the filter's period is integrated in steps of at most that period, over
+            at most ``SETTLED``).
 
         Raises
         ------
@@ -142,9 +145,10 @@ class PurePursuit:
         if dt is None:
             limited = rate_compensate(self._pid(raw), self._steer, self._threshold)
         else:  # the filter in steps no longer than its period (stable at any dt), the raw angle held
-            n = max(1, math.ceil(dt * self.rate_hz - 1e-9))
+            held = dt if dt < SETTLED else SETTLED
+            n = max(1, math.ceil(held * self.rate_hz - 1e-9))
             for _ in range(n):
-                filtered = self._pid(raw, dt / n)
+                filtered = self._pid(raw, held / n)
             limited = rate_compensate(filtered, self._steer, self.p.max_rate * dt)
         lim = self._max_steer
         self._steer = lim if limited > lim else -lim if limited < -lim else limited

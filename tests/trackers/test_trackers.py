@@ -196,6 +196,9 @@ def test_a_long_dt_is_integrated_in_steps_and_stays_bounded():
     steers = [pp.steer(STRAIGHT + [0.0, 1.0], (0.0, 0.0, 0.0), 5.0, 0.5).steer for _ in range(2000)]
     assert np.isfinite(steers).all() and max(abs(v) for v in steers) <= CAR.max_steer
     assert abs(steers[-1] - steers[-2]) < 1e-9  # settled, not oscillating
+    # a dt of 10^6 s (a fuzzed one) ends settled on the same angle, as fast as one of SETTLED = 30 s
+    huge = PurePursuit(CAR, PP_VISION).steer(STRAIGHT + [0.0, 1.0], (0.0, 0.0, 0.0), 5.0, 1e6).steer
+    assert huge == pytest.approx(steers[-1], abs=1e-4)
 
 
 def test_stanley_reads_a_long_path_near_the_car_only():
