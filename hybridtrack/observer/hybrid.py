@@ -78,6 +78,7 @@ class HybridParams:
     drift_aiding: bool = False  # with dead reckoning: follow a drifting gyro on the lane and with weak fixes (faults)
     doppler_course: bool = False  # with dead reckoning: the IMU's bias from the receiver's Doppler course without RTK
     time_from_position: bool = False  # with dead reckoning: its time limit runs from the last position measured
+    steer_rate: bool = False  # with dead reckoning: the gyro's drift from the yaw rate the steering gives (faults)
     edge_stop: float = 0.0  # [m] brake while the footprint, on the pose trusted, is this close to the lane's
     # limits (0: no check; faults)
     edge_recovery: bool = False  # with the edge stop, and RTK: pp-vision near a limit hands over to the GPS
@@ -91,7 +92,7 @@ IMPROVED = HybridParams(dwell=0.3, blend_time=0.1, bumpless=True, lane_debounce=
                         fix_check=True, minimal_risk_stop=True, course_aiding=True, yaw_check=True,
                         drift_aiding=True, dr_agreement=True, edge_stop=0.15, edge_recovery=True,
                         gps_row="stanley-gps", actuator_monitor=True, doppler_course=True,
-                        time_from_position=True)
+                        time_from_position=True, steer_rate=True)
 EDGE_HOLD = 1.0  # [s] the edge stop brakes (and the edge recovery holds) this long after it was last called for
 EDGE_WINDOW = 1.0  # [s] the footprint's room over this last stretch gives its closing speed (a least-squares slope)
 EDGE_TLC = 2.0  # [s] near a limit, the edge stop brakes when the footprint is predicted to cross it this soon ...
@@ -255,9 +256,10 @@ class Hybrid:
             dr_params = DeadReckoningParams(course_aiding=params.course_aiding, yaw_check=params.yaw_check,
                                             slip_noise=drift, vision_walk=drift, weak_fixes=drift,
                                             float_fixes=drift, doppler_course=params.doppler_course,
-                                            time_from_position=params.time_from_position)
+                                            time_from_position=params.time_from_position,
+                                            steer_rate=params.steer_rate)
             self.dr = DeadReckoning(hdmap, vehicle.gnss_x, hdmap.utm_zone, vehicle.rear_slip_gain, params=dr_params,
-                                    cg_to_rear=vehicle.cg_to_rear)
+                                    cg_to_rear=vehicle.cg_to_rear, vehicle=vehicle)
             for name in ("pp-gps", "stanley-gps"):
                 self.trackers[name].client.pose_source = self.dr.pose
         self._footprint = np.array(vehicle.footprint())

@@ -199,3 +199,50 @@ class HeadingBias:
             self.bias += gain * innovation
             self.var *= 1.0 - gain
         self.windows += 1
+
+
+class YawModel:
+    """The yaw rate the steering gives: the linear single-track model (CommonRoad's ``vehicle_dynamics_st``
+    with the vehicle's own parameters and no load transfer) driven by the measured road-wheel angle,
+    the wheel speed and gravity down the road's bank, integrated in steps of at most ``step``
+    (explicit Euler; the fastest lateral mode, (C_f + C_r) / (m v), is 75/s at 2 m/s). Its yaw rate
+    follows the car's through a transient, where the steady state's v delta / (L + K v^2) leads it by
+    tenths of a deg/s in a roundabout: more than a gyro's drift."""
+
+    def __init__(self, vehicle, step: float = 0.005):
+        self.vehicle, self.step = vehicle, step
+        p = vehicle
+        self._c = (p.cg_to_rear, p.cg_to_front, p.friction, p.cornering_front * G * p.cg_to_rear,
+                   p.cornering_rear * G * p.cg_to_front, p.mass / p.yaw_inertia / p.wheelbase, p.wheelbase)
+        self._k = p.understeer_gradient
+        self.reset()
+
+    def reset(self) -> None:
+        self.beta = self.r = 0.0  # [rad] body slip, [rad/s] yaw rate
+        self.started = False
+
+    def gain(self, v: float) -> float:
+        """[1/s] the steady-state yaw rate per road-wheel angle at speed v [m/s]: v / (L + K v^2)."""
+        return v / (self._c[6] + self._k * v * v)
+
+    def start(self, delta: float, v: float, a_lat: float) -> None:
+        """From the steady state of (delta, v, a_lat)."""
+        lr, mu, k = self._c[0], self._c[2], self._k
+        self.r = self.gain(v) * (delta + k * a_lat)
+        self.beta = lr * self.r / v - (v * self.r - a_lat) / (mu * G * self.vehicle.cornering_rear)
+        self.started = True
+
+    def advance(self, delta: float, v: float, a_lat: float, dt: float) -> float:
+        """[rad/s] the yaw rate after ``dt`` [s] at road-wheel angle delta [rad], speed v [m/s] (> 0)."""
+        lr, lf, mu, cf, cr, k, _ = self._c
+        n = max(1, math.ceil(dt / self.step))
+        h = dt / n
+        beta, r = self.beta, self.r
+        kb = mu / (lr + lf)
+        for _ in range(n):
+            d_r = mu * k * (-(lf * lf * cf + lr * lr * cr) / v * r + (lr * cr - lf * cf) * beta + lf * cf * delta)
+            d_beta = ((kb / (v * v) * (cr * lr - cf * lf) - 1.0) * r - kb / v * (cr + cf) * beta
+                      + kb / v * cf * delta + a_lat / v)
+            r, beta = r + h * d_r, beta + h * d_beta
+        self.beta, self.r = beta, r
+        return r

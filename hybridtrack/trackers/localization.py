@@ -17,8 +17,9 @@ import numpy as np
 from hybridtrack.errors import ObservationError
 from hybridtrack.geo import fix_to_utm
 from hybridtrack.trackers.base import MAX_SPEED, Observation
-from hybridtrack.trackers.heading import RTK_FIXED, HeadingBias, HeadingParams, rear_slip
-from hybridtrack.units import course_deg_to_yaw, wrap_angle
+from hybridtrack.trackers.heading import RTK_FIXED, HeadingBias, HeadingParams, YawModel, rear_slip
+from hybridtrack.units import G, course_deg_to_yaw, wrap_angle
+from hybridtrack.vehicle.params import VehicleParams
 
 N_WAYPOINTS = 30  # the paper's global path: 30 map points, 1 m apart
 LEFT_LINE, RIGHT_LINE = 2, 3  # the lane pipeline's labels of the ego lane's lines (lanes.pipeline.LANE_LABELS)
@@ -70,13 +71,13 @@ def gnss_pose(obs: Observation, lever_x: float, utm_zone: int, params: Localizat
     if imu is None:
         raise ObservationError("no IMU sample yet")
     yaw = imu.yaw - yaw_offset if yaw_offset else imu.yaw
-    if not math.isfinite(yaw):
-        raise ObservationError(f"IMU yaw is not finite: {yaw}")
     imu_age = obs.t - imu.stamp
     if imu_age > params.max_imu_age:
         raise ObservationError(f"IMU data is stale ({imu_age:.2f} s old)")
     if params.yaw_to_now and imu_age > 0.0:
         yaw += imu.yaw_rate * imu_age  # a sample 10 ms old lags 0.1 deg in a 53 m curve at 30 km/h
+    if not math.isfinite(yaw):  # (carried on to now: the yaw rate too)
+        raise ObservationError(f"IMU yaw is not finite: {imu.yaw} (yaw rate {imu.yaw_rate})")
     if fix is None or fix.stamp is None:
         raise ObservationError("no GNSS fix yet")
     if not fix.has_position:
@@ -245,6 +246,14 @@ class DeadReckoningParams:
     doppler_walk: float = math.radians(0.1)  # [rad / sqrt(s)] with it, the bias walks this fast (its noise) ...
     doppler_drift_run: int = 8  # ... and at ``course_walk`` once this many courses in a row lie on one side (a drift)
     time_from_position: bool = False  # ``max_time`` counts from the last position measured (float, weak, lane)
+    # the gyro against the yaw rate the steering gives: a drift of the gyro's rate (which the yaw integrates) shows
+    # as their difference, with or without GNSS
+    steer_rate: bool = False  # learn the gyro's rate bias from the yaw rate the steering gives (``YawModel``) ...
+    steer_rate_window: float = 3.0  # [s] ... their difference averaged over this long (the gyro's noise) ...
+    steer_rate_min_speed: float = 2.0  # [m/s] ... above this speed (the model's yaw rate of a crawl is its noise)
+    steer_rate_min: float = math.radians(0.06)  # [rad/s] a smaller bias is the estimate's noise: not followed, ...
+    steer_rate_angle: float = math.radians(0.025)  # [rad] ... nor one a road-wheel angle error this big would give
+    # (v / (L + K v^2) times it: 0.16 deg/s at 80 km/h; the load transfer the model leaves out, on a bank)
 
 
 def _signed_run(run: int, value: float) -> int:
@@ -267,8 +276,9 @@ class DeadReckoning:
 
     def __init__(self, hdmap, lever_x: float, utm_zone: int, rear_slip_gain: float = 0.0,
                  gnss: LocalizationParams | None = None, params: DeadReckoningParams | None = None,
-                 cg_to_rear: float = 0.0):
+                 cg_to_rear: float = 0.0, vehicle: VehicleParams | None = None):
         self.hdmap = hdmap
+        self._yaw_model = YawModel(vehicle) if vehicle is not None else None  # ``steer_rate``: the car's yaw rate
         self.cg_to_rear = cg_to_rear  # [m] the wheel speed is the body's (its centre of gravity's)
         self.lever_x = lever_x
         self.utm_zone = utm_zone
@@ -310,6 +320,11 @@ class DeadReckoning:
         self._since_jump = 0.0  # [m] driven since the jump (the distance the pose moved on the stepped yaw)
         self.rejected_fixes = 0  # fixes that failed the plausibility check
         self._refused = None  # (t, x, y, since when, fix stamp) of the last refused fix
+        self.rate_bias = 0.0  # [rad/s] the gyro's rate less the yaw rate the steering gives, measured
+        self._rate_last: tuple = (None, 0.0, 0.0, 0.0)  # (IMU stamp, time, road-wheel angle, it at the stamp) last
+        self._drift = 0.0  # [rad/s] the drift followed in the last prediction
+        if self._yaw_model is not None:
+            self._yaw_model.reset()
 
     @property
     def sigma(self) -> float:
@@ -350,6 +365,8 @@ class DeadReckoning:
             return
         if self.p.yaw_check:
             self._check_yaw(obs)
+        if self.p.steer_rate:
+            self._steer_rate(obs)
         if gps_ok and fix is None:
             try:
                 fix = gnss_pose(obs, self.lever_x, self.utm_zone, self.gnss, self.yaw_correction)
@@ -421,6 +438,43 @@ class DeadReckoning:
         the filter would otherwise learn as the IMU's bias and carry off the bank."""
         bank = float(self.hdmap.bank[self.hdmap.index(self.s)]) if self.s is not None else 0.0
         return rear_slip(self.rear_slip_gain, obs.speed, obs.imu.yaw_rate, bank)
+
+    def _steer_rate(self, obs: Observation) -> None:
+        """The gyro's rate bias (``steer_rate``): the IMU's yaw rate less the one the car's
+        single-track model gives for the measured road-wheel angle and wheel speed (``YawModel``),
+        averaged over ``steer_rate_window``. A drifting gyro moves it by its drift, which the IMU's
+        yaw integrates; in an outage with no lane to see nothing else measures that. Taken above
+        ``steer_rate_min_speed``; the steering-angle sensor is taken as calibrated (an offset would
+        read as a bias of v / L times it), and the model as the car's (docs/observer.md)."""
+        imu, p, delta = obs.imu, self.p, obs.steer_angle
+        model = self._yaw_model
+        last, t0, delta0, at0 = self._rate_last
+        if model is None or delta is None or imu.stamp == last:
+            return
+        if not abs(delta) <= model.vehicle.max_steer + 0.01:  # NaN, or beyond the stops: a faulty sensor
+            self._rate_last = (None, 0.0, 0.0, 0.0)
+            return
+        # the angle when the gyro sampled (before now by its age), from the angle's rate over the last cycle
+        at = delta + (delta - delta0) / (obs.t - t0) * (imu.stamp - obs.t) if last is not None and obs.t > t0 else delta
+        self._rate_last = (imu.stamp, obs.t, delta, at)
+        v = obs.speed
+        bank = float(self.hdmap.bank[self.hdmap.index(self.s)]) if self.s is not None else 0.0
+        a_lat = G * math.sin(bank)
+        if last is None or not 0.0 < imu.stamp - last <= 0.2 or v < p.steer_rate_min_speed or not model.started:
+            model.start(at, max(v, p.steer_rate_min_speed), a_lat)  # a gap or a crawl: afresh
+            return
+        dt = imu.stamp - last
+        r = model.advance(0.5 * (at + at0), v, a_lat, dt)
+        self.rate_bias += min(dt / p.steer_rate_window, 1.0) * (imu.yaw_rate - r - self.rate_bias)
+
+    @property
+    def drift(self) -> float:
+        """[rad/s] the gyro's rate bias the steering shows, beyond its noise (0 without ``steer_rate``)."""
+        model = self._yaw_model
+        if model is None:
+            return 0.0
+        noise = max(self.p.steer_rate_min, self.p.steer_rate_angle * model.gain(self._v))
+        return self.rate_bias if abs(self.rate_bias) > noise else 0.0
 
     def _straight_in_view(self, proj) -> bool:
         """Whether the road from the car to the top view's far edge is straighter than
@@ -723,6 +777,10 @@ class DeadReckoning:
         ds = 0.5 * (v + self._v) * dt
         self._v = v
         z, P = self.z, self.P
+        drift, before = self.drift, self._drift
+        self._drift = drift
+        if self.source == "dead reckoning":  # the yaw integrates the gyro's rate bias; its average lags a change
+            z[2] += drift * dt + self.p.steer_rate_window * (drift - before)  # of it by its window: added with it
         yaw = course - 0.5 * obs.imu.yaw_rate * dt - z[2]  # the course halfway through the step
         c, sn = math.cos(yaw), math.sin(yaw)
         z[0] += ds * c

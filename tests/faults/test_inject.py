@@ -196,8 +196,34 @@ def test_hybrid_follows_a_drifting_gyro_on_the_receivers_doppler_course_without_
     assert _dr_error(sim) < 1.0  # ... and what it moved the car while lagging, left to the float fixes to correct
     assert math.degrees(sim.driver.dr.z[2]) == pytest.approx(0.3 * 10.0, abs=0.5)  # the drift so far
     blind = make_hybrid(IONIQ_ELECTRIC_2020, load_scenario("steep_curve").hdmap,
-                        replace(IMPROVED, doppler_course=False))
+                        replace(IMPROVED, doppler_course=False, steer_rate=False))  # (the steering sees it too)
     assert not Simulator("steep_curve", blind, 0, faults=faults).run().success  # the turned heading: out of lane
+
+
+def test_hybrid_follows_a_drifting_gyro_on_the_steering_in_an_outage_where_nothing_else_measures_it():
+    # no GNSS at all, and the roundabout's arcs are too tight for the lane measurement: only the
+    # yaw rate the steering gives shows the gyro's drift
+    faults = [Fault("gnss_outage", 3.0, 60.0), Fault("imu_drift", 4.0, 60.0, 0.3)]
+    errors = {}
+    for steer_rate in (True, False):
+        hybrid = make_hybrid(IONIQ_ELECTRIC_2020, load_scenario("roundabout").hdmap,
+                             replace(IMPROVED, steer_rate=steer_rate))
+        sim = _drive("roundabout", hybrid, faults, until=18.0)
+        state = sim.model.state(sim.state_vec, sim.tick * sim.cfg.dt, sim.accel)
+        errors[steer_rate] = math.degrees(abs(wrap_angle(sim.latest_imu.yaw - hybrid.dr.z[2] - state.yaw)))
+        if steer_rate:
+            assert math.degrees(hybrid.dr.drift) == pytest.approx(0.3, abs=0.05)
+    assert errors[True] < 0.3 and errors[False] > 3.0  # 14 s of a 0.3 deg/s drift: 4.2 deg unless followed
+
+
+@pytest.mark.parametrize("scene", ["roundabout", "intersection", "shuttle"])
+def test_the_steerings_yaw_rate_sees_no_drift_in_a_healthy_gyro(scene):
+    hybrid = make_hybrid(IONIQ_ELECTRIC_2020, load_scenario(scene).hdmap)
+    sim = Simulator(scene, hybrid, 0)
+    seen = []
+    while sim.step():
+        seen.append(hybrid.dr.drift)
+    assert sim.success and len(seen) > 100 and not any(seen)  # tight turns, speed, banks: within its noise
 
 
 def test_hybrid_slows_for_the_curve_a_derated_steering_cannot_take_at_speed_and_keeps_its_lane():
