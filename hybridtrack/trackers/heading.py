@@ -212,8 +212,11 @@ class YawModel:
     def __init__(self, vehicle, step: float = 0.005):
         self.vehicle, self.step = vehicle, step
         p = vehicle
-        self._c = (p.cg_to_rear, p.cg_to_front, p.friction, p.cornering_front * G * p.cg_to_rear,
-                   p.cornering_rear * G * p.cg_to_front, p.mass / p.yaw_inertia / p.wheelbase, p.wheelbase)
+        # CommonRoad's axle forces per slip angle and mass: C_S (per unit axle load) times the axle's load share g l / L
+        # (the 1 / L is in ``_yaw`` and ``_lat``)
+        self._cf, self._cr = p.cornering_front * G * p.cg_to_rear, p.cornering_rear * G * p.cg_to_front
+        self._yaw = p.friction * (p.mass / p.yaw_inertia / p.wheelbase)  # mu m / (I L)
+        self._lat = p.friction / (p.cg_to_rear + p.cg_to_front)  # mu / L
         self._k = p.understeer_gradient
         self.reset()
 
@@ -223,24 +226,24 @@ class YawModel:
 
     def gain(self, v: float) -> float:
         """[1/s] the steady-state yaw rate per road-wheel angle at speed v [m/s]: v / (L + K v^2)."""
-        return v / (self._c[6] + self._k * v * v)
+        return v / (self.vehicle.wheelbase + self._k * v * v)
 
     def start(self, delta: float, v: float, a_lat: float) -> None:
         """From the steady state of (delta, v, a_lat)."""
-        lr, mu, k = self._c[0], self._c[2], self._k
-        self.r = self.gain(v) * (delta + k * a_lat)
-        self.beta = lr * self.r / v - (v * self.r - a_lat) / (mu * G * self.vehicle.cornering_rear)
+        p = self.vehicle
+        self.r = self.gain(v) * (delta + self._k * a_lat)
+        self.beta = p.cg_to_rear * self.r / v - (v * self.r - a_lat) / (p.friction * G * p.cornering_rear)
         self.started = True
 
     def advance(self, delta: float, v: float, a_lat: float, dt: float) -> float:
         """[rad/s] the yaw rate after ``dt`` [s] at road-wheel angle delta [rad], speed v [m/s] (> 0)."""
-        lr, lf, mu, cf, cr, k, _ = self._c
+        lr, lf, cf, cr, ky, kb = (self.vehicle.cg_to_rear, self.vehicle.cg_to_front, self._cf, self._cr, self._yaw,
+                                  self._lat)
         n = max(1, math.ceil(dt / self.step))
         h = dt / n
         beta, r = self.beta, self.r
-        kb = mu / (lr + lf)
         for _ in range(n):
-            d_r = mu * k * (-(lf * lf * cf + lr * lr * cr) / v * r + (lr * cr - lf * cf) * beta + lf * cf * delta)
+            d_r = ky * (-(lf * lf * cf + lr * lr * cr) / v * r + (lr * cr - lf * cf) * beta + lf * cf * delta)
             d_beta = ((kb / (v * v) * (cr * lr - cf * lf) - 1.0) * r - kb / v * (cr + cf) * beta
                       + kb / v * cf * delta + a_lat / v)
             r, beta = r + h * d_r, beta + h * d_beta
