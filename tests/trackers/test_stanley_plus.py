@@ -133,14 +133,17 @@ def test_it_refuses_a_non_finite_yaw_rate(circle):
     trk = make_tracker("stanley-plus", CAR, circle.hdmap)
     assert trk.name == "stanley-plus" and trk.needs == {"gnss", "imu"}
 
-    def obs(yaw_rate):  # on the run-in (east of the origin), heading along it, RTK fixed and fresh
+    def obs(yaw_rate, imu_stamp=1.0):  # on the run-in (east of the origin), heading along it, RTK fixed and fresh
         fix = GnssFix(time_of_day=0.0, lat=35.7, lon=128.4502, quality=4, hdop=0.8, satellites=12, stamp=0.95)
-        return Observation(t=1.0, speed=5.0, gnss=fix, imu=ImuSample(stamp=1.0, yaw=0.0, yaw_rate=yaw_rate))
+        return Observation(t=1.0, speed=5.0, gnss=fix, imu=ImuSample(stamp=imu_stamp, yaw=0.0, yaw_rate=yaw_rate))
 
     cmd = trk.command(obs(0.0))  # the observation is otherwise good: on the path, next to no steering
     assert cmd.ok and abs(cmd.steer) < math.radians(2.0)
     with pytest.raises(ObservationError, match="finite IMU yaw rate"):
         trk.command(obs(float("nan")))
+    # a sample 10 ms old is carried on to now with its yaw rate: an infinite one was a ValueError (deep fuzz)
+    with pytest.raises(ObservationError, match="IMU yaw is not finite"):
+        trk.command(obs(float("inf"), imu_stamp=0.99))
 
 
 def test_the_hybrids_stanley_row(circle):
