@@ -26,6 +26,37 @@ if not err_console.is_terminal:  # errors in logs stay on one line
     err_console = Console(stderr=True, width=200)
 
 
+class Bar(Progress):
+    """rich's progress bar for long work, named ``label``, on stderr. Where stderr is no terminal (a
+    log file, ``nohup``) rich draws nothing until the end, so there a line is written each time
+    another tenth of a task's work is done."""
+
+    def __init__(self, label: str, *columns, transient: bool = True):
+        columns = columns or (TextColumn("{task.description}"),)
+        super().__init__(TextColumn(f"[bold]{label}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                         *columns, console=err_console, transient=transient)
+        self.label, self._tenths = label, {}
+
+    def update(self, task_id, **fields) -> None:
+        super().update(task_id, **fields)
+        self._log(task_id)
+
+    def advance(self, task_id, advance: float = 1) -> None:
+        super().advance(task_id, advance)
+        self._log(task_id)
+
+    def _log(self, task_id) -> None:
+        if self.console.is_terminal:
+            return
+        task = next(t for t in self.tasks if t.id == task_id)
+        if task.total and task.completed:
+            tenth = int(10 * task.completed / task.total)
+            if tenth > self._tenths.get(task_id, 0):
+                self._tenths[task_id] = tenth
+                done = f"{task.completed:.0f}/{task.total:.0f} after {task.elapsed or 0:.0f} s"
+                self.console.print(f"{self.label}: {done} {task.description}", highlight=False, markup=False)
+
+
 def _map_scenario(scenario: str | None, map_file: Path | None, route: str | None, need: bool = True):
     """The scenario the options name: a name or file, or a route through a Lanelet2 map (its notes
     printed); None when neither is given and ``need`` is False."""
@@ -142,8 +173,7 @@ def bench(
     check_count("--workers", workers)
     check_executor(executor, address)
     records: list[dict] = []
-    with Progress(TextColumn("[bold]bench"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                  TextColumn("{task.description}"), console=err_console, transient=True) as bar:
+    with Bar("bench") as bar:
         task = bar.add_task("", total=None)
         for k in range(seeds):
             def progress(done: int, total: int, what: str, k=k) -> None:
@@ -321,8 +351,7 @@ def roads_generate(
     from hybridtrack.roads import check_generate, generate_roads
 
     check_generate(n, seed, profile, out, workers)  # before the progress bar opens
-    with Progress(TextColumn("[bold]roads"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                  TextColumn("{task.description}"), console=err_console, transient=True) as bar:
+    with Bar("roads") as bar:
         task = bar.add_task("", total=n)
         made = generate_roads(n, seed, out, profile, strict, workers=workers,
                               progress=lambda done, total, name: bar.update(task, completed=done, description=name))
@@ -390,8 +419,7 @@ def campaign(
     check_executor(executor, address)
     trackers_ = tracker or list(BUILTINS)
     tmp = None
-    with Progress(TextColumn("[bold]campaign"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                  TextColumn("{task.description}"), console=err_console, transient=True) as bar:
+    with Bar("campaign") as bar:
         task = bar.add_task("", total=None)
         if generate is not None:  # the roads are kept where the results that name them are
             if report is not None:
@@ -469,8 +497,7 @@ def faults(
     check_perception(perception)
     check_executor(executor, address)
     trackers_ = tracker or [t for t in BUILTINS if t != "reference"]
-    with Progress(TextColumn("[bold]faults"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                  TextColumn("{task.description}"), console=err_console, transient=True) as bar:
+    with Bar("faults") as bar:
         task = bar.add_task("", total=None)
         result = run_faults(scenario or ["shuttle"], trackers_, runs, seed, intensity, kind, perception, workers,
                             executor, address, lambda done, total, what: bar.update(
@@ -555,8 +582,7 @@ def lanes_bench(
 
     if frames < 1:
         raise HybridtrackError("--frames must be at least 1")
-    with Progress(TextColumn("[bold]lanes bench"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                  console=err_console, transient=True) as bar:
+    with Bar("lanes bench") as bar:
         task = bar.add_task("", total=frames)
         out = run_lane_bench(frames, seed, lambda done, total: bar.update(task, completed=done, total=total))
     table = Table(title=f"lane pipeline on {out['frames']} oracle frames (1640 x 590 -> 300 x 300)")
@@ -614,8 +640,7 @@ def lanes_render(
         raise HybridtrackError("--frames and --scale must be at least 1")
     cam = scaled_camera(IMAGE_WIDTH // scale, IMAGE_HEIGHT // scale)
     writer = CulaneWriter(out, split)
-    with Progress(TextColumn("[bold]lanes render"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                  console=err_console, transient=True) as bar:
+    with Bar("lanes render") as bar:
         task = bar.add_task("", total=frames)
         for k, (spec, f) in enumerate(render_frames(cam, frames, seed, scenes, lambda: bar.advance(task))):
             writer.add(f"{k:05d}_{spec.scene}", f.image, f.labels, f.lanes)
@@ -672,8 +697,7 @@ def lanes_eval(
     """CULane F1 of a segmentation model on the held-out synthetic test set (or a CULane root)."""
     from hybridtrack.perception.evaluate import evaluate
 
-    with Progress(TextColumn("[bold]lanes eval"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                  console=err_console, transient=True) as bar:
+    with Bar("lanes eval") as bar:
         task = bar.add_task("", total=None)
         out = evaluate(model, data, split, frames, lambda done, total: bar.update(task, completed=done, total=total))
     console.print(f"{out['frames']} frames ({out['data']}): F1 {out['f1']:.3f}, precision {out['precision']:.3f}, "

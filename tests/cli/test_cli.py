@@ -115,6 +115,8 @@ def test_bench_over_seeds_reports_every_run(tmp_path):
     proc = run_cli("bench", "--scenario", "straight", "--tracker", "reference", "--seeds", "2", "--json", str(out))
     assert "2/2" in proc.stdout
     assert [r["seed"] for r in json.loads(out.read_text())["runs"]] == [0, 1]
+    # stderr is no terminal here (as in a log file): the bar, which rich does not draw there, writes lines
+    assert "bench: 1/2 after" in proc.stderr and "bench: 2/2 after" in proc.stderr
 
 
 def test_lanes_render_eval_and_process_a_camera_image(tmp_path):
