@@ -179,8 +179,11 @@ def agrees_with_map(lanes, t: float, speed: float, hdmap: HDMap, station: float 
     by ``speed`` to ``t``) and the map path (moved into the vehicle frame with ``pose``, GNSS or dead-reckoned;
     at ``station`` where the car is matched) agree within ``tolerance`` [m] at AGREEMENT_AT
     metres ahead. A wrong-lane path, a fit of a false blob, or a map that no longer matches the
-    road fail this; a path that does not reach that far agrees (nothing to compare)."""
+    road fail this; a path that does not reach that far agrees (nothing to compare), one of a single
+    point does not (it is no path to steer on)."""
     path = lanes.path
+    if len(path) < 2:
+        return False
     moved = speed * max(t - lanes.stamp, 0.0) if lanes.stamp is not None else 0.0
     x0, n = float(path[0, 0]), len(path)
     step = (float(path[-1, 0]) - x0) / (n - 1)  # the lane pipeline's 31 points are evenly spaced in x

@@ -504,6 +504,8 @@ def test_map_agreement_refuses_a_vision_path_that_points_elsewhere_than_the_map(
     assert not agrees(0.6) and not agrees(-3.5)  # half a lane off, or the next lane's centre
     assert agrees(-3.5, reach=8.0)  # a path that ends before 10 m: nothing to compare
     assert agrees(0.0, station=100.0) and not agrees(0.6, station=100.0)  # read at the matched station
+    one = SimpleNamespace(stamp=1.0, path=np.zeros((1, 2)), source="none", lane_reliability=1, offset_at_vehicle=0.0)
+    assert not agrees_with_map(one, 1.0, 0.0, sc.hdmap, None, pose, 0.5)  # no path (a ZeroDivisionError: deep fuzz)
 
 
 def test_dead_reckoning_without_a_fresh_imu_sample_is_a_typed_error_not_a_crash(tmp_path):
