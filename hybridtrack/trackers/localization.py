@@ -436,8 +436,11 @@ class DeadReckoning:
         per mass, the centripetal acceleration v r less the pull of gravity down the road's bank (the
         map's, where the filter is); on a 4.7 deg bank that is 0.8 m/s^2, a 0.23 deg course error that
         the filter would otherwise learn as the IMU's bias and carry off the bank."""
-        bank = float(self.hdmap.bank[self.hdmap.index(self.s)]) if self.s is not None else 0.0
-        return rear_slip(self.rear_slip_gain, obs.speed, obs.imu.yaw_rate, bank)
+        return rear_slip(self.rear_slip_gain, obs.speed, obs.imu.yaw_rate, self._bank())
+
+    def _bank(self) -> float:
+        """[rad] the road's bank where the filter is, from the map (0 before it is anywhere)."""
+        return float(self.hdmap.bank[self.hdmap.index(self.s)]) if self.s is not None else 0.0
 
     def _steer_rate(self, obs: Observation) -> None:
         """The gyro's rate bias (``steer_rate``): the IMU's yaw rate less the one the car's
@@ -445,7 +448,7 @@ class DeadReckoning:
         averaged over ``steer_rate_window``. A drifting gyro moves it by its drift, which the IMU's
         yaw integrates; in an outage with no lane to see nothing else measures that. Taken above
         ``steer_rate_min_speed``; the steering-angle sensor is taken as calibrated (an offset would
-        read as a bias of v / L times it), and the model as the car's (docs/observer.md)."""
+        read as a bias of v / L times it), and the model as the car's (docs/faults.md, steer_rate)."""
         imu, p, delta = obs.imu, self.p, obs.steer_angle
         model = self._yaw_model
         last, t0, delta0, at0 = self._rate_last
@@ -458,8 +461,7 @@ class DeadReckoning:
         at = delta + (delta - delta0) / (obs.t - t0) * (imu.stamp - obs.t) if last is not None and obs.t > t0 else delta
         self._rate_last = (imu.stamp, obs.t, delta, at)
         v = obs.speed
-        bank = float(self.hdmap.bank[self.hdmap.index(self.s)]) if self.s is not None else 0.0
-        a_lat = G * math.sin(bank)
+        a_lat = G * math.sin(self._bank())  # gravity down the bank
         if last is None or not 0.0 < imu.stamp - last <= 0.2 or v < p.steer_rate_min_speed or not model.started:
             model.start(at, max(v, p.steer_rate_min_speed), a_lat)  # a gap or a crawl: afresh
             return
