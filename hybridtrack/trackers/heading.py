@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 from hybridtrack.geo import fix_to_utm
 from hybridtrack.units import G
+from hybridtrack.vehicle.models import lateral_step, model_params
 
 RTK_FIXED = 4  # GGA fix quality of an RTK fixed solution (sensors.nmea's, not imported: it loads pynmea2)
 
@@ -202,8 +203,9 @@ class HeadingBias:
 
 
 class YawModel:
-    """The yaw rate the steering gives: the linear single-track model (CommonRoad's ``vehicle_dynamics_st``
-    with the vehicle's own parameters and no load transfer) driven by the measured road-wheel angle,
+    """The yaw rate the steering gives: the linear single-track model (CommonRoad's ``vehicle_dynamics_st``,
+    the simulator's own equations, ``vehicle.models.lateral_step``, with the vehicle's parameters and
+    no load transfer) driven by the measured road-wheel angle,
     the wheel speed and gravity down the road's bank, integrated in steps of at most ``step``
     (explicit Euler; the fastest lateral mode, (C_f + C_r) / (m v), is 75/s at 2 m/s). Its yaw rate
     follows the car's through a transient, where the steady state's v delta / (L + K v^2) leads it by
@@ -211,13 +213,8 @@ class YawModel:
 
     def __init__(self, vehicle, step: float = 0.005):
         self.vehicle, self.step = vehicle, step
-        p = vehicle
-        # CommonRoad's axle forces per slip angle and mass: C_S (per unit axle load) times the axle's load share g l / L
-        # (the 1 / L is in ``_yaw`` and ``_lat``)
-        self._cf, self._cr = p.cornering_front * G * p.cg_to_rear, p.cornering_rear * G * p.cg_to_front
-        self._yaw = p.friction * (p.mass / p.yaw_inertia / p.wheelbase)  # mu m / (I L)
-        self._lat = p.friction / (p.cg_to_rear + p.cg_to_front)  # mu / L
-        self._k = p.understeer_gradient
+        self._p = model_params(vehicle)
+        self._k = vehicle.understeer_gradient
         self.reset()
 
     def reset(self) -> None:
@@ -237,15 +234,6 @@ class YawModel:
 
     def advance(self, delta: float, v: float, a_lat: float, dt: float) -> float:
         """[rad/s] the yaw rate after ``dt`` [s] at road-wheel angle delta [rad], speed v [m/s] (> 0)."""
-        lr, lf, cf, cr, ky, kb = (self.vehicle.cg_to_rear, self.vehicle.cg_to_front, self._cf, self._cr, self._yaw,
-                                  self._lat)
         n = max(1, math.ceil(dt / self.step))
-        h = dt / n
-        beta, r = self.beta, self.r
-        for _ in range(n):
-            d_r = ky * (-(lf * lf * cf + lr * lr * cr) / v * r + (lr * cr - lf * cf) * beta + lf * cf * delta)
-            d_beta = ((kb / (v * v) * (cr * lr - cf * lf) - 1.0) * r - kb / v * (cr + cf) * beta
-                      + kb / v * cf * delta + a_lat / v)
-            r, beta = r + h * d_r, beta + h * d_beta
-        self.beta, self.r = beta, r
-        return r
+        self.beta, self.r = lateral_step(self.beta, self.r, delta, v, a_lat, dt, n, self._p)
+        return self.r

@@ -114,6 +114,18 @@ def _dynamic_rhs(x, us, ua, p, a_lat):
 
 
 @jit
+def lateral_step(beta, yaw_rate, delta, v, a_lat, dt, n, p):
+    """(body slip, yaw rate) of the dynamic single track after ``dt`` [s] at a road-wheel angle
+    ``delta`` and speed ``v`` held, in ``n`` explicit Euler steps, with no longitudinal
+    acceleration (no load transfer): an observer's model of the car (trackers/heading.YawModel)."""
+    h = dt / n
+    for _ in range(n):
+        d = _dynamic_rhs((0.0, 0.0, delta, v, 0.0, yaw_rate, beta), 0.0, 0.0, p, a_lat)
+        yaw_rate, beta = yaw_rate + h * d[5], beta + h * d[6]
+    return beta, yaw_rate
+
+
+@jit
 def _derivative(x, u_steer, u_acc, a_lat, dynamic, p):
     us, ua = _constrain(x, u_steer, u_acc, p)
     return _dynamic_rhs(x, us, ua, p, a_lat) if dynamic else _kinematic_rhs(x, us, ua, p)
