@@ -293,6 +293,7 @@ class Hybrid:
         if self.actuator is not None:
             self.actuator.reset()
         self._cycle_t: float | None = None  # when the last cycle ran (its command is obs.last_steer)
+        self._sent: float | None = None  # the last steering this observer commanded
 
     def _run_all(self, obs: Observation, gps_ok: bool, lanes_reliable: bool) -> None:
         """Every tracker computes its command at its own rate from the same observation (with
@@ -323,10 +324,21 @@ class Hybrid:
         return self.trackers["pp-gps"].station
 
     def command(self, obs: Observation) -> SteeringCommand:
+        cmd = self._command(obs)
+        if cmd.steer is not None:
+            self._sent = cmd.steer
+        return cmd
+
+    def _command(self, obs: Observation) -> SteeringCommand:
         check_speed(obs.speed, f"{self.name}: ")  # a speed that is no speed: this cycle is skipped whole
         if self.actuator is not None:
-            self.actuator.update(obs.t, obs.steer_angle, obs.last_steer, self._cycle_t)
+            # the dead time is learnt only from this observer's own commands (not as a shadow of another driver)
+            own = self._sent is not None and obs.last_steer == self._sent
+            self.actuator.update(obs.t, obs.steer_angle, obs.last_steer, self._cycle_t, own)
             self._cycle_t = obs.t
+            motion = self.actuator.motion(obs.speed, obs.imu.yaw_rate if obs.imu is not None else None)
+            for name in ("pp-vision", "stanley-gps"):  # the trackers in control steer from where the car will be
+                self.trackers[name].motion = motion
         gps_ok = gps_reliable(obs.gnss, obs.t)
         eq7 = lane_reliable(obs.lanes)
         fix = None  # the GNSS pose now, computed once for the checks that need it
@@ -400,7 +412,8 @@ class Hybrid:
             return SteeringCommand(steer, source=wanted, reason=f"{why} edge: {self._edge[1]}", stop=True)
         cap = self.actuator.cap(self.station, obs.speed) if self.actuator is not None else None
         if cap is not None and cap < obs.speed:
-            why += f" actuator: {self.actuator.rate:.2f} rad/s, speed capped to {cap:.1f} m/s"
+            a = self.actuator
+            why += f" actuator: {a.rate:.2f} rad/s, dead time +{a.extra:.2f} s, speed capped to {cap:.1f} m/s"
         return SteeringCommand(steer, source=wanted, reason=why, speed=cap)
 
     def _watch_edge(self, obs: Observation, fix, dr_ok: bool) -> None:

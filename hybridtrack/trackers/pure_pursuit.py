@@ -169,6 +169,8 @@ class PurePursuitVision(PurePursuit):
 
     name = "pp-vision"
     needs = frozenset({"camera"})
+    motion = (0.0, 0.0, 0.0)  # (dx [m], dy [m], dyaw [rad]) the car moves in its own frame over the steering's
+    # dead time beyond the vehicle's: steer from there (an observer that measures it sets it: observer/actuator.py)
 
     def command(self, obs: Observation) -> SteeringCommand:
         check_motion(obs)
@@ -183,9 +185,11 @@ class PurePursuitVision(PurePursuit):
         path = lanes.path  # the lane pipeline's 31 points at increasing x (checked cheaply: any source may send it)
         if path.ndim != 2 or len(path) < 2 or path.shape[1] != 2 or not np.isfinite(path).all():
             raise PathError(f"the vision path must be (N >= 2, 2) finite points, got shape {path.shape}")
-        ld = self._lookahead(obs, path, 0, len(path), moved, 0.0)
-        return SteeringCommand(self._cycle(path, 0, len(path), obs.speed, 1.0, 0.0, moved, 0.0, 0.0, None, ld),
-                               self.name)
+        dx, dy, dyaw = self.motion  # read the path from where the car is when the command takes effect
+        c, s = (1.0, 0.0) if dyaw == 0.0 else (math.cos(dyaw), math.sin(dyaw))
+        ox, oy = moved + dx, dy
+        ld = self._lookahead(obs, path, 0, len(path), ox, oy)
+        return SteeringCommand(self._cycle(path, 0, len(path), obs.speed, c, s, ox, oy, 0.0, None, ld), self.name)
 
     def _lookahead(self, obs: Observation, rows, lo: int, hi: int, ox: float, oy: float) -> float | None:
         """The look-ahead of this cycle [m] on the path rows[lo:hi] read from (ox, oy); None: the

@@ -117,6 +117,9 @@ class StanleyPlusGps(MapFollower):
         self._slip = (vehicle.understeer_gradient + vehicle.rear_slip_gain) if p.feedforward else 0.0
         self.reset()
 
+    motion = (0.0, 0.0, 0.0)  # (dx [m], dy [m], dyaw [rad]) the car moves in its own frame over the steering's
+    # dead time beyond the vehicle's: steer from there (an observer that measures it sets it: observer/actuator.py)
+
     def reset(self, steer: float = 0.0, station: float | None = None) -> None:
         self._steer = steer
         self.client.reset(station)
@@ -134,6 +137,11 @@ class StanleyPlusGps(MapFollower):
         """One cycle on the evenly spaced map rows[lo:hi] from the rear axle's waypoint on, the pose
         (x, y, yaw) of the rear axle matched at ``station``, speed v and IMU yaw rate."""
         veh, p = self.vehicle, self.p
+        dx, dy, dyaw = self.motion
+        if dx != 0.0 or dy != 0.0 or dyaw != 0.0:
+            c, s = math.cos(yaw), math.sin(yaw)
+            x, y, yaw = x + c * dx - s * dy, y + s * dx + c * dy, yaw + dyaw
+            station += dx  # (the map points are 1 m apart: where the search for the front axle starts)
         tau = self._delay
         ahead = v * tau  # where the car is when this command takes effect
         yaw_p = yaw + yaw_rate * tau
@@ -141,7 +149,7 @@ class StanleyPlusGps(MapFollower):
         xp, yp = x + ahead * math.cos(mid), y + ahead * math.sin(mid)
         L = veh.wheelbase
         fx, fy = xp + L * math.cos(yaw_p), yp + L * math.sin(yaw_p)
-        near = min(round(L + ahead), hi - lo - 1)
+        near = min(round(L + ahead + dx), hi - lo - 1)
         px, py, path_yaw = nearest_sample(rows, fx, fy, p.step, near, lo, hi - lo)
         e = (fx - px) * math.sin(path_yaw) - (fy - py) * math.cos(path_yaw)  # > 0: front axle right of the path
         hd = self.hdmap
