@@ -1,6 +1,7 @@
 """Repeatable tuning of ``stanley-plus`` on generated roads nobody reports on (road seeds below 1000).
 
-    python tools/tune_stanley_plus.py TUNING_ROADS {gains,preview,gains-with-preview,lateral} [--every K] [--json PATH]
+    python tools/tune_stanley_plus.py TUNING_ROADS {gains,preview,gains-with-preview,lateral,swing} [--every K]
+        [--json PATH]
 
 TUNING_ROADS: a folder of generated roads (docs/observer.md: ``roads generate --seed 0`` with
 ``--n 60`` mixed, ``--n 30`` urban and ``--n 30`` rural); ``--every K`` takes every K-th file.
@@ -17,7 +18,9 @@ Two stages: ``gains`` (the prediction time, the yaw-rate damping, the cross-trac
 too, and among the candidates that complete the most of the drives ``stanley-gps`` completes, those
 whose mean RMSE lateral over the drives every candidate and ``stanley-gps`` complete is within 1.1
 x ``stanley-gps``'s are kept, and among them the lowest RMSE(steer) there wins (the one closest to
-that bound where none is within it).
+that bound where none is within it). ``swing`` tries the preview that shrinks to the swing ahead
+(``StanleyPlusParams.swing_preview``) against the fixed one, each with the preview at most 0.35
+or 0.5 s.
 """
 
 from __future__ import annotations
@@ -39,6 +42,7 @@ from hybridtrack.vehicle import IONIQ_ELECTRIC_2020 as CAR
 GAINS = ("delay", "k_yaw", "k")
 PREVIEW = ("preview", "window")
 LATERAL = ("k", "k_yaw")
+SWING = ("swing_preview", "preview")
 LATERAL_BOUND = 1.1  # issue 16: RMSE lateral at most 1.1 x stanley-gps's
 
 
@@ -53,6 +57,7 @@ GRIDS = {  # stage: (its candidates, the columns that tell them apart)
                                                      for pv in (0.25, 0.3, 0.35) for w in (0.2, 0.35)], PREVIEW),
     "gains-with-preview": (_gains(StanleyPlusParams().preview), GAINS),  # the gains again, the preview on
     "lateral": ([StanleyPlusParams(k=k, k_yaw=ky) for k in (0.3, 0.5, 0.7, 1.0) for ky in (0.05, 0.1)], LATERAL),
+    "swing": ([StanleyPlusParams(swing_preview=sw, preview=pv) for sw in (False, True) for pv in (0.35, 0.5)], SWING),
 }
 
 

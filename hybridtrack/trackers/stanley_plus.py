@@ -71,6 +71,8 @@ class StanleyPlusParams:
     feedforward: bool = True  # the front tyres' slip angle, (K_us + g_r) v^2 kappa
     preview: float | None = 0.35  # [s] kinematic feedforward previewed this far (None: Hoffmann's heading term alone)
     window: float = 0.2  # [s] the kinematic feedforward averaged over this time, centred on the preview
+    swing_preview: bool = False  # the preview shrinks to the steering's delay plus the time its rate limit needs
+    # for the swing ahead (``preview`` at most): a clothoid's slow ramp is met late, a roundabout's step early
     step: float = 0.1  # [m] resampling of the map points
 
     def __post_init__(self):
@@ -115,6 +117,7 @@ class StanleyPlusGps(MapFollower):
             raise MapError(f"{self.name} needs a finite curvature along the map's route")
         self._kin_sum = np.concatenate([[0.0], np.cumsum(kin)])
         self._slip = (vehicle.understeer_gradient + vehicle.rear_slip_gain) if p.feedforward else 0.0
+        self._lead = vehicle.steer_dead_time + vehicle.steer_lag  # [s] the shortest swing preview
         self.reset()
 
     motion = (0.0, 0.0, 0.0)  # (dx [m], dy [m], dyaw [rad]) the car moves in its own frame over the steering's
@@ -166,9 +169,19 @@ class StanleyPlusGps(MapFollower):
             # around the station it reaches in ``preview``: the swing between two arcs starts early
             s_r, speed = station + ahead, v if v > 0.0 else 0.0
             implicit = wrap_angle(path_yaw - float(hd.route.yaw[hd.index(s_r)]))
-            centre, half = s_r + speed * p.preview, 0.5 * speed * p.window
+            half = 0.5 * speed * p.window
+            centre = s_r + speed * p.preview
             i0, i1 = hd.index(centre - half), hd.index(centre + half)
-            delta += float(self._kin_sum[i1 + 1] - self._kin_sum[i0]) / (i1 + 1 - i0) - implicit
+            kin = float(self._kin_sum[i1 + 1] - self._kin_sum[i0]) / (i1 + 1 - i0)
+            if p.swing_preview:  # the swing to the steering previewed, at the rate limit, after the actuator's delay
+                j = hd.index(s_r)
+                swing = abs(kin - float(self._kin_sum[j + 1] - self._kin_sum[j]))
+                preview = min(p.preview, self._lead + swing / veh.max_steer_rate)
+                if preview < p.preview:
+                    centre = s_r + speed * preview
+                    i0, i1 = hd.index(centre - half), hd.index(centre + half)
+                    kin = float(self._kin_sum[i1 + 1] - self._kin_sum[i0]) / (i1 + 1 - i0)
+            delta += kin - implicit
         lim = veh.max_steer
         self._steer = lim if delta > lim else -lim if delta < -lim else delta
         return self._steer

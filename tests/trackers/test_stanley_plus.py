@@ -153,3 +153,29 @@ def test_the_hybrids_stanley_row(circle):
     with pytest.raises(HybridtrackError, match="stanley-gps or stanley-plus"):
         stanley_for("stanley-mpc", CAR, circle.hdmap)
     assert np.isfinite(Hybrid(CAR, circle.hdmap).preview.room["stanley-gps"]).any()
+
+
+def test_the_swing_preview_meets_a_slow_ramp_late_and_a_step_as_early_as_the_fixed_preview():
+    """``swing_preview``: on a gentle clothoid (0 to 1/60 m over 60 m at 30 km/h: a 2.6 deg swing,
+    0.09 s at the rate limit) the preview shrinks to about the actuator's 0.13 s, so at the ramp's
+    start it steers less into it than the fixed 0.35 s; a roundabout's 20 deg reversal needs more
+    than 0.35 s at the rate limit, so there it is the fixed preview."""
+    ramp = roads.road("ramp", [{"type": "straight", "length": 40},
+                               {"type": "clothoid", "length": 60, "curvature_start": 0.0, "curvature_end": 1 / 60},
+                               {"type": "straight", "length": 40}]).hdmap
+    v = 30 / 3.6
+
+    def steer(hd, s, rate, **kw):
+        rows, lo, x, y, yaw = _on_circle(hd, s)
+        return StanleyPlusGps(CAR, hd, StanleyPlusParams(k_yaw=0.0, **kw)).steer_window(
+            rows, lo, lo + 30, x, y, yaw, v, rate, s)
+
+    fixed, swing, short = (steer(ramp, 42.0, 0.0, **kw) for kw in ({}, {"swing_preview": True}, {"preview": 0.13}))
+    assert swing < fixed and swing == pytest.approx(short, abs=0.1 * (fixed - short))
+    radius = 15.0
+    reversal = roads.road("reversal", [{"type": "straight", "length": 40},
+                                       {"type": "arc", "radius": radius, "angle_deg": 60, "turn": "right"},
+                                       {"type": "arc", "radius": radius, "angle_deg": 60, "turn": "left"},
+                                       {"type": "straight", "length": 40}], kmh=15).hdmap
+    s = 40.0 + radius * math.radians(60) - 1.0
+    assert steer(reversal, s, -v / radius, swing_preview=True) == steer(reversal, s, -v / radius)
