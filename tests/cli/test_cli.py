@@ -147,3 +147,10 @@ def test_bench_compares_hybrid_with_hybrid_paper(tmp_path):
     runs = {r["tracker"]: r for r in result["runs"]}
     assert row["scenario"] == "junctions" and row["seeds"] == [0]
     assert row["rmse_steer_diff_deg"] == runs["hybrid"]["rmse_steer_deg"] - runs["hybrid-paper"]["rmse_steer_deg"]
+
+
+@pytest.mark.parametrize("module", ["hybridtrack", "hybridtrack.cli"])
+def test_the_command_runs_as_a_module(module):
+    proc = subprocess.run([sys.executable, "-m", module, "scenarios"], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split("\n")[:-1] == NINE
