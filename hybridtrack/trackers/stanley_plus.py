@@ -101,6 +101,8 @@ class StanleyPlusGps(MapFollower):
 
     name = "stanley-plus"
     needs = frozenset({"gnss", "imu"})
+    motion = (0.0, 0.0, 0.0)  # (dx [m], dy [m], dyaw [rad]) the car moves in its own frame over the steering's
+    # dead time beyond the vehicle's: steer from there (an observer that measures it sets it: observer/actuator.py)
 
     def __init__(self, vehicle: VehicleParams, hdmap: HDMap, params: StanleyPlusParams | None = None,
                  localization: LocalizationParams | None = None):
@@ -119,9 +121,6 @@ class StanleyPlusGps(MapFollower):
         self._slip = (vehicle.understeer_gradient + vehicle.rear_slip_gain) if p.feedforward else 0.0
         self._lead = vehicle.steer_dead_time + vehicle.steer_lag  # [s] the shortest swing preview
         self.reset()
-
-    motion = (0.0, 0.0, 0.0)  # (dx [m], dy [m], dyaw [rad]) the car moves in its own frame over the steering's
-    # dead time beyond the vehicle's: steer from there (an observer that measures it sets it: observer/actuator.py)
 
     def reset(self, steer: float = 0.0, station: float | None = None) -> None:
         self._steer = steer
