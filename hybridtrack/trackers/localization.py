@@ -321,6 +321,7 @@ class DeadReckoning:
         self.rejected_fixes = 0  # fixes that failed the plausibility check
         self._refused = None  # (t, x, y, since when, fix stamp) of the last refused fix
         self.rate_bias = 0.0  # [rad/s] the gyro's rate less the yaw rate the steering gives, measured
+        self._rate_var, self._rate_w = 0.0, 0.0  # [rad^2/s^2] its samples' scatter about it, and their weight
         self._rate_last: tuple = (None, 0.0, 0.0, 0.0)  # (IMU stamp, time, road-wheel angle, it at the stamp) last
         self._drift = 0.0  # [rad/s] the drift followed in the last prediction
         if self._yaw_model is not None:
@@ -467,7 +468,11 @@ class DeadReckoning:
             return
         dt = imu.stamp - last
         r = model.advance(0.5 * (at + at0), v, a_lat, dt)
-        self.rate_bias += min(dt / p.steer_rate_window, 1.0) * (imu.yaw_rate - r - self.rate_bias)
+        w = min(dt / p.steer_rate_window, 1.0)
+        residual = imu.yaw_rate - r
+        self._rate_var += w * ((residual - self.rate_bias) ** 2 - self._rate_var)
+        self._rate_w = w
+        self.rate_bias += w * (residual - self.rate_bias)
 
     @property
     def drift(self) -> float:
@@ -475,7 +480,10 @@ class DeadReckoning:
         model = self._yaw_model
         if model is None:
             return 0.0
-        noise = max(self.p.steer_rate_min, self.p.steer_rate_angle * model.gain(self._v))
+        # the average's own standard error (from the samples' scatter about it): a noisy wheel speed in a tight
+        # turn scatters the model's yaw rate by v delta / L times its noise, and the average with it
+        scatter = 3.0 * math.sqrt(self._rate_var * self._rate_w / (2.0 - self._rate_w))
+        noise = max(self.p.steer_rate_min, self.p.steer_rate_angle * model.gain(self._v), scatter)
         return self.rate_bias if abs(self.rate_bias) > noise else 0.0
 
     def _straight_in_view(self, proj) -> bool:

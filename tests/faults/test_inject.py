@@ -216,6 +216,20 @@ def test_hybrid_follows_a_drifting_gyro_on_the_steering_in_an_outage_where_nothi
     assert errors[True] < 0.3 and errors[False] > 3.0  # 14 s of a 0.3 deg/s drift: 4.2 deg unless followed
 
 
+def test_a_noisy_wheel_speed_in_a_tight_turn_is_no_gyro_drift():
+    # the roundabout's arcs (10-11 deg of steering at 15 km/h) with the wheel speed 0.5 m/s noisy:
+    # the steering's yaw rate scatters by about 2 deg/s, and its 3 s average by 0.2 deg/s, enough to
+    # look like a drift; it is within the average's own scatter, so nothing is followed
+    hybrid = make_hybrid(IONIQ_ELECTRIC_2020, load_scenario("roundabout").hdmap)
+    sim = Simulator("roundabout", hybrid, 0, faults=[Fault("wheel_noise", 3.0, 60.0, 0.5)])
+    seen, biases = [], []
+    while sim.step():
+        seen.append(hybrid.dr.drift)
+        biases.append(abs(hybrid.dr.rate_bias))
+    assert sim.success and not any(seen)
+    assert math.degrees(max(biases)) > 0.1  # (the average did wander beyond the fixed threshold of 0.06 deg/s)
+
+
 @pytest.mark.parametrize("scene", ["roundabout", "intersection", "shuttle"])
 def test_the_steerings_yaw_rate_sees_no_drift_in_a_healthy_gyro(scene):
     hybrid = make_hybrid(IONIQ_ELECTRIC_2020, load_scenario(scene).hdmap)
