@@ -266,8 +266,8 @@ def test_hybrid_slows_for_the_curve_a_derated_steering_cannot_take_at_speed_and_
 def test_hybrid_finds_a_longer_steering_dead_time_and_steers_from_where_the_car_will_be():
     # 0.2 s more dead time on the shuttle's fast stretch (80-100 km/h, banked curves): without the
     # monitor pp-vision's weave grows until the car leaves its lane; with it the dead time is found
-    # from the measured steering angle, the trackers steer from the pose the car reaches when their
-    # command takes effect, and the speed is capped
+    # from the measured steering angle and the trackers steer from the pose the car reaches when their
+    # command takes effect
     faults = [Fault("actuator_delay", 200.0, 30.0, 0.2)]
     hdmap = load_scenario("shuttle").hdmap
     found = {}
