@@ -138,10 +138,10 @@ class ActuatorMonitor:
     def derated(self) -> bool:
         return self.rate < self.p.derated * self.nominal
 
-    def _in_force(self, t: float, extra: float | None = None) -> float | None:
+    def _in_force(self, t: float) -> float | None:
         """The command the actuator's lag worked on at time t (sent a dead time before: the nominal
-        plus ``extra``, None: the one found)."""
-        cmd = _in_force(self._when, self._what, t - self.dead_time - (self.extra if extra is None else extra))
+        plus the one found)."""
+        cmd = _in_force(self._when, self._what, t - self.dead_time - self.extra)
         return None if math.isnan(cmd) else cmd
 
     def _learn_delay(self, t0: float, a0: float, t: float, angle: float) -> None:
@@ -254,6 +254,13 @@ def _in_force(when, what, at):
 
 
 @jit
+def _lag(a, cmd, lag, rate, h):
+    """The angle ``a`` after ``h`` [s] of the actuator's lag toward ``cmd``, at most ``rate`` fast."""
+    r = (cmd - a) / lag if lag > 0.0 else (cmd - a) / h
+    return a + min(max(r, -rate), rate) * h
+
+
+@jit
 def _lag_run(when, what, t0, a0, t, dead, lag, rate):
     """The angle at t of the actuator that had ``a0`` at t0: the commands a dead time ``dead`` old,
     the lag and the rate limit, in steps of at most STEP; NaN where no command was in force."""
@@ -264,8 +271,7 @@ def _lag_run(when, what, t0, a0, t, dead, lag, rate):
         cmd = _in_force(when, what, t0 + k * h - dead)
         if np.isnan(cmd):
             return np.nan
-        r = (cmd - a) / lag if lag > 0.0 else (cmd - a) / h
-        a += min(max(r, -rate), rate) * h
+        a = _lag(a, cmd, lag, rate, h)
     return a
 
 
@@ -286,8 +292,7 @@ def _motion(when, what, t, a, dead, horizon, lag, rate, gain, resid, v):
     for k in range(n):
         cmd = _in_force(when, what, t + k * h - dead)
         if not np.isnan(cmd):
-            r = (cmd - a) / lag if lag > 0.0 else (cmd - a) / h
-            a += min(max(r, -rate), rate) * h
+            a = _lag(a, cmd, lag, rate, h)
         turn = (gain * a + resid) * h
         x += v * h * math.cos(yaw + 0.5 * turn)
         y += v * h * math.sin(yaw + 0.5 * turn)

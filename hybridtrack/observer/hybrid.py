@@ -293,7 +293,6 @@ class Hybrid:
         if self.actuator is not None:
             self.actuator.reset()
         self._cycle_t: float | None = None  # when the last cycle ran (its command is obs.last_steer)
-        self._sent: float | None = None  # the last steering this observer commanded
 
     def _run_all(self, obs: Observation, gps_ok: bool, lanes_reliable: bool) -> None:
         """Every tracker computes its command at its own rate from the same observation (with
@@ -324,17 +323,11 @@ class Hybrid:
         return self.trackers["pp-gps"].station
 
     def command(self, obs: Observation) -> SteeringCommand:
-        cmd = self._command(obs)
-        if cmd.steer is not None:
-            self._sent = cmd.steer
-        return cmd
-
-    def _command(self, obs: Observation) -> SteeringCommand:
         check_speed(obs.speed, f"{self.name}: ")  # a speed that is no speed: this cycle is skipped whole
         if self.actuator is not None:
-            # the dead time is learnt only from this observer's own commands (not as a shadow of another driver)
-            own = self._sent is not None and obs.last_steer == self._sent
-            self.actuator.update(obs.t, obs.steer_angle, obs.last_steer, self._cycle_t, own)
+            # the dead time is learnt only from this observer's own commands (``_steer``, the last it sent), not
+            # as a shadow of another driver
+            self.actuator.update(obs.t, obs.steer_angle, obs.last_steer, self._cycle_t, obs.last_steer == self._steer)
             self._cycle_t = obs.t
             motion = self.actuator.motion(obs.speed, obs.imu.yaw_rate if obs.imu is not None else None)
             for name in ("pp-vision", "stanley-gps"):  # the trackers in control steer from where the car will be

@@ -169,21 +169,22 @@ class StanleyPlusGps(MapFollower):
             s_r, speed = station + ahead, v if v > 0.0 else 0.0
             implicit = wrap_angle(path_yaw - float(hd.route.yaw[hd.index(s_r)]))
             half = 0.5 * speed * p.window
-            centre = s_r + speed * p.preview
-            i0, i1 = hd.index(centre - half), hd.index(centre + half)
-            kin = float(self._kin_sum[i1 + 1] - self._kin_sum[i0]) / (i1 + 1 - i0)
+            kin = self._kin_mean(s_r + speed * p.preview, half)
             if p.swing_preview:  # the swing to the steering previewed, at the rate limit, after the actuator's delay
-                j = hd.index(s_r)
-                swing = abs(kin - float(self._kin_sum[j + 1] - self._kin_sum[j]))
+                swing = abs(kin - self._kin_mean(s_r, 0.0))
                 preview = min(p.preview, self._lead + swing / veh.max_steer_rate)
                 if preview < p.preview:
-                    centre = s_r + speed * preview
-                    i0, i1 = hd.index(centre - half), hd.index(centre + half)
-                    kin = float(self._kin_sum[i1 + 1] - self._kin_sum[i0]) / (i1 + 1 - i0)
+                    kin = self._kin_mean(s_r + speed * preview, half)
             delta += kin - implicit
         lim = veh.max_steer
         self._steer = lim if delta > lim else -lim if delta < -lim else delta
         return self._steer
+
+
+    def _kin_mean(self, centre: float, half: float) -> float:
+        """The kinematic steering atan(L kappa) averaged over the map stations centre +- half [m]."""
+        i0, i1 = self.hdmap.index(centre - half), self.hdmap.index(centre + half)
+        return float(self._kin_sum[i1 + 1] - self._kin_sum[i0]) / (i1 + 1 - i0)
 
 
 def make_stanley_plus(vehicle: VehicleParams, hdmap: HDMap, params: StanleyPlusParams | None = None,

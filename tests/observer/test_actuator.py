@@ -119,9 +119,12 @@ def _weave(t: float) -> float:
 
 @pytest.mark.parametrize("extra", [0.05, 0.1, 0.2, 0.3])
 def test_a_longer_dead_time_is_found_from_the_measured_angle_and_caps_the_speed(roundabout, extra):
+    early = ActuatorMonitor(CAR, roundabout)
+    _drive(early, 1.0, _weave, 0.5, extra=extra)  # found within 0.5 s of the weave's start
+    assert early.delayed and early.extra == pytest.approx(extra)
     monitor = ActuatorMonitor(CAR, roundabout)
     _drive(monitor, 1.0, _weave, 3.0, extra=extra)
-    assert monitor.delayed and monitor.extra == pytest.approx(extra)
+    assert monitor.extra == pytest.approx(extra)
     assert not monitor.derated  # the wheels start late, they do not turn slower
     cap = monitor.p.reach / (CAR.steer_dead_time + extra + CAR.steer_lag)
     assert monitor.cap(None, 27.0) == pytest.approx(cap)  # on any road, straight or not
