@@ -17,6 +17,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from hybridtrack.bags.messages import TOPICS, Topics, seconds
 from hybridtrack.bags.png import decode_png
@@ -203,8 +204,15 @@ def replay(bag: str | Path, trackers: list[str] | None = None, scenario=None, pe
     """Run ``trackers`` (default: the recorded run's driver and shadows) open loop on the bag.
 
     ``scenario``: the map the GPS trackers follow (a Scenario, a name or a file); default: the one
-    the bag says it was recorded on.
+    the bag says it was recorded on. Under one BLAS thread, as bench and campaign drive
+    (scale.executor.run_task): the trackers' matrices are tiny.
     """
+    with threadpool_limits(limits=1):
+        return _replay(bag, trackers, scenario, perception, topics, vehicle)
+
+
+def _replay(bag: str | Path, trackers: list[str] | None, scenario, perception: str, topics: Topics,
+            vehicle: VehicleParams) -> ReplayResult:
     from hybridtrack.maps.scenario import Scenario, load_scenario
     from hybridtrack.sim.perception import make_frame_pipeline
     from hybridtrack.sim.simulator import safe_command

@@ -14,7 +14,7 @@ from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from hybridtrack.errors import HybridtrackError, check_count
-from hybridtrack.scale.executor import check_executor
+from hybridtrack.scale.executor import check_executor, make_executor
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="Hybrid-tracker path tracking: simulate and benchmark the paper's system.")
@@ -419,7 +419,9 @@ def campaign(
     check_executor(executor, address)
     trackers_ = tracker or list(BUILTINS)
     tmp = None
-    with Bar("campaign") as bar:
+    # one executor for the roads' checks and the drives: Ray is started (or joined) once, and the inner
+    # make_executor calls find it running and leave it so
+    with make_executor(executor, workers, address), Bar("campaign") as bar:
         task = bar.add_task("", total=None)
         if generate is not None:  # the roads are kept where the results that name them are
             if report is not None:

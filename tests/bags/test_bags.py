@@ -54,6 +54,16 @@ def test_a_recorded_drive_replays_to_the_shadow_commands_bit_for_bit(tmp_path):
     assert hybrid and {"t", "from", "to", "why"} <= set(hybrid[0])
 
 
+def test_replay_drives_the_trackers_under_one_blas_thread(monkeypatch):
+    from threadpoolctl import threadpool_info
+
+    import hybridtrack.bags.replay as module
+
+    monkeypatch.setattr(module, "_replay", lambda *args: [pool["num_threads"] for pool in threadpool_info()])
+    threads = replay("any.mcap")
+    assert threads and set(threads) == {1}  # numpy's BLAS at least, as bench and campaign drive
+
+
 @pytest.mark.slow
 def test_the_driver_replayed_gives_the_steering_it_drove(tmp_path):
     res, bag = _record(tmp_path, "straight", "hybrid", [])
