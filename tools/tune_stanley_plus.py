@@ -1,6 +1,6 @@
 """Repeatable tuning of ``stanley-plus`` on generated roads nobody reports on (road seeds below 1000).
 
-    python tools/tune_stanley_plus.py TUNING_ROADS {gains,preview,gains-with-preview,lateral,swing} [--every K]
+    python tools/tune_stanley_plus.py TUNING_ROADS {gains,preview,gains-with-preview,lateral,swing,rtk} [--every K]
         [--json PATH]
 
 TUNING_ROADS: a folder of generated roads (docs/observer.md: ``roads generate --seed 0`` with
@@ -20,7 +20,9 @@ whose mean RMSE lateral over the drives every candidate and ``stanley-gps`` comp
 x ``stanley-gps``'s are kept, and among them the lowest RMSE(steer) there wins (the one closest to
 that bound where none is within it). ``swing`` tries the preview that shrinks to the swing ahead
 (``StanleyPlusParams.swing_preview``) against the fixed one, each with the preview at most 0.35
-or 0.5 s.
+or 0.5 s. ``rtk`` tries a stiffer cross-track gain while the fix is RTK fixed
+(``StanleyPlusParams.k_rtk``; ``k`` otherwise): every drive of ``stanley-plus`` that fails on the
+tuning roads fails with the fix not RTK fixed in the 3 s before.
 """
 
 from __future__ import annotations
@@ -43,6 +45,7 @@ GAINS = ("delay", "k_yaw", "k")
 PREVIEW = ("preview", "window")
 LATERAL = ("k", "k_yaw")
 SWING = ("swing_preview", "preview")
+RTK = ("k_rtk",)
 LATERAL_BOUND = 1.1  # issue 16: RMSE lateral at most 1.1 x stanley-gps's
 
 
@@ -58,6 +61,7 @@ GRIDS = {  # stage: (its candidates, the columns that tell them apart)
     "gains-with-preview": (_gains(StanleyPlusParams().preview), GAINS),  # the gains again, the preview on
     "lateral": ([StanleyPlusParams(k=k, k_yaw=ky) for k in (0.3, 0.5, 0.7, 1.0) for ky in (0.05, 0.1)], LATERAL),
     "swing": ([StanleyPlusParams(swing_preview=sw, preview=pv) for sw in (False, True) for pv in (0.35, 0.5)], SWING),
+    "rtk": ([StanleyPlusParams(k_rtk=k) for k in (None, 0.5, 0.7, 1.0)], RTK),  # the gain with RTK fixed; k else
 }
 
 

@@ -48,7 +48,7 @@ from hybridtrack.trackers.localization import (
 from hybridtrack.trackers.pp_plus import PurePursuitPlusGps, PurePursuitPlusVision
 from hybridtrack.trackers.pure_pursuit import PP_VISION, PurePursuitGps, PurePursuitVision
 from hybridtrack.trackers.stanley import StanleyGps
-from hybridtrack.trackers.stanley_plus import StanleyPlusGps
+from hybridtrack.trackers.stanley_plus import ONE_GAIN, StanleyPlusGps
 from hybridtrack.vehicle.params import VehicleParams
 
 
@@ -104,7 +104,7 @@ AGREEMENT_AT = 10.0  # [m] ahead of the rear axle, where the vision path and the
 def stanley_for(name: str, vehicle: VehicleParams, hdmap: HDMap):
     """The tracker that fills Table 3's Stanley row: ``stanley-gps`` (the paper's) or ``stanley-plus``."""
     if name == "stanley-plus":
-        return StanleyPlusGps(vehicle, hdmap)
+        return StanleyPlusGps(vehicle, hdmap, ONE_GAIN)
     if name == "stanley-gps":
         return StanleyGps(vehicle, hdmap)
     raise HybridtrackError(f"HybridParams.stanley must be stanley-gps or stanley-plus, got {name!r}")

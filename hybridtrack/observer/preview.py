@@ -30,7 +30,7 @@ from hybridtrack.trackers.localization import N_WAYPOINTS
 from hybridtrack.trackers.pp_plus import LOOKAHEAD_GPS, LOOKAHEAD_VISION, Lookahead
 from hybridtrack.trackers.pure_pursuit import PP_GPS, PP_VISION, PurePursuit
 from hybridtrack.trackers.stanley import STANLEY, Stanley
-from hybridtrack.trackers.stanley_plus import StanleyPlusGps
+from hybridtrack.trackers.stanley_plus import ONE_GAIN, StanleyPlusGps
 from hybridtrack.units import G
 from hybridtrack.vehicle.actuator import SteeringActuator
 from hybridtrack.vehicle.longitudinal import SpeedController
@@ -160,7 +160,7 @@ class Preview:
         lateral = self.lateral[name] = np.full(self.n_grid, np.nan)
         plus = name == "stanley-gps" and p.stanley == "stanley-plus"
         if plus:
-            stanley = StanleyPlusGps(veh, hd)
+            stanley = StanleyPlusGps(veh, hd, ONE_GAIN)  # as in the hybrid's Stanley row
             rate = stanley.rate_hz
         elif name == "stanley-gps":
             stanley = Stanley(veh, STANLEY)

@@ -51,7 +51,7 @@ import numpy as np
 
 from hybridtrack.errors import MapError, ObservationError
 from hybridtrack.trackers.base import Observation, SteeringCommand, require_map
-from hybridtrack.trackers.heading import HEADING
+from hybridtrack.trackers.heading import HEADING, RTK_FIXED
 from hybridtrack.trackers.localization import N_WAYPOINTS, LocalizationParams, MapFollower
 from hybridtrack.trackers.spline import nearest_sample
 from hybridtrack.units import wrap_angle
@@ -65,6 +65,8 @@ if TYPE_CHECKING:
 class StanleyPlusParams:
     rate_hz: float = 20.0  # [Hz] the pose is carried on between fixes, so it can run at the observer's rate
     k: float = 0.3  # [1/s] cross-track gain: small errors decay with time constant 1/k
+    k_rtk: float | None = 0.5  # [1/s] the cross-track gain while the fix is RTK fixed (None: k): 1-2 cm of
+    # position noise then, against 0.1-1 m with RTK float or worse, where a stiff gain steers on the noise
     k_soft: float = 1.0  # [m/s] softening of the cross-track term at low speed
     k_yaw: float | None = 0.05  # [s] yaw-rate damping (None: the steering's dead time + lag + one period)
     delay: float | None = 0.0  # [s] the pose is predicted this far ahead (None: dead time + lag)
@@ -80,9 +82,16 @@ class StanleyPlusParams:
             value = getattr(self, name)
             if value is not None and not (math.isfinite(value) and value >= 0.0):
                 raise ValueError(f"StanleyPlusParams.{name} is a time of at least 0 s, not {value}")
+        for name in ("k", "k_rtk"):
+            value = getattr(self, name)
+            if value is not None and not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f"StanleyPlusParams.{name} is a gain of at least 0 /s, not {value}")
 
 
 STANLEY_PLUS = StanleyPlusParams()
+# k at every fix quality: the hybrid's Stanley row, whose fault and road campaigns ran with it (k_rtk is not yet
+# tried there: docs/trackers.md)
+ONE_GAIN = StanleyPlusParams(k_rtk=None)
 LOCALIZATION = LocalizationParams(yaw_to_now=True, heading=HEADING)
 
 
@@ -124,6 +133,7 @@ class StanleyPlusGps(MapFollower):
 
     def reset(self, steer: float = 0.0, station: float | None = None) -> None:
         self._steer = steer
+        self._k = self.p.k  # [1/s] the cross-track gain of this cycle
         self.client.reset(station)
 
     def command(self, obs: Observation) -> SteeringCommand:
@@ -131,6 +141,8 @@ class StanleyPlusGps(MapFollower):
         r = obs.imu.yaw_rate if obs.imu is not None else math.nan
         if not math.isfinite(r):
             raise ObservationError(f"{self.name} needs a finite IMU yaw rate, got {r}")
+        p = self.p
+        self._k = p.k_rtk if p.k_rtk is not None and obs.gnss is not None and obs.gnss.quality == RTK_FIXED else p.k
         return SteeringCommand(self.steer_window(rows, lo, lo + N_WAYPOINTS, pose.x, pose.y, pose.yaw, pose.v, r,
                                                  self.client.s), self.name)
 
@@ -159,7 +171,7 @@ class StanleyPlusGps(MapFollower):
         # with the rear axle on a circle and tangent to it, the front axle lies L^2 kappa / 2 outside it:
         # that offset is the geometry of following the path, not an error to steer against
         e -= 0.5 * L * L * kappa
-        delta = (wrap_angle(path_yaw - yaw_p) + math.atan(p.k * e / (p.k_soft + max(v, 0.0)))
+        delta = (wrap_angle(path_yaw - yaw_p) + math.atan(self._k * e / (p.k_soft + max(v, 0.0)))
                  + self._slip * v * v * kappa - self._k_yaw * (yaw_rate - v * kappa))
         if p.preview is not None:
             # psi_e is the path's turn from the rear axle's station to the front axle's nearest point (atan(L kappa)

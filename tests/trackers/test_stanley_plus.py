@@ -146,6 +146,26 @@ def test_it_refuses_a_non_finite_yaw_rate(circle):
         trk.command(obs(float("inf"), imu_stamp=0.99))
 
 
+def test_the_stiffer_cross_track_gain_holds_only_while_the_fix_is_rtk_fixed(circle):
+    from hybridtrack.sensors.imu import ImuSample
+    from hybridtrack.sensors.nmea import GnssFix
+
+    def obs(quality):  # on the run-in, heading along it, 0.3 m left of it (north)
+        fix = GnssFix(time_of_day=0.0, lat=35.7 + 0.3 / 111_000, lon=128.4502, quality=quality, hdop=0.8,
+                      satellites=12, stamp=0.95)
+        return Observation(t=1.0, speed=5.0, gnss=fix, imu=ImuSample(stamp=1.0, yaw=0.0, yaw_rate=0.0))
+
+    def steer(params, quality):
+        return StanleyPlusGps(CAR, circle.hdmap, params).command(obs(quality)).steer
+
+    plain, stiff = StanleyPlusParams(k=0.3, k_rtk=None), StanleyPlusParams(k=0.3, k_rtk=1.0)
+    assert steer(plain, 4) < 0.0  # left of the path: steer right
+    assert steer(stiff, 4) < 2.5 * steer(plain, 4)  # three times the gain: about three times the angle
+    assert steer(stiff, 5) == steer(plain, 5)  # RTK float: the gain k
+    with pytest.raises(ValueError, match="k_rtk"):
+        StanleyPlusParams(k_rtk=-1.0)
+
+
 def test_the_hybrids_stanley_row(circle):
     assert IMPROVED.stanley == "stanley-plus" and PAPER.stanley == "stanley-gps"
     assert isinstance(Hybrid(CAR, circle.hdmap).trackers["stanley-gps"], StanleyPlusGps)
