@@ -21,8 +21,9 @@ x ``stanley-gps``'s are kept, and among them the lowest RMSE(steer) there wins (
 that bound where none is within it). ``swing`` tries the preview that shrinks to the swing ahead
 (``StanleyPlusParams.swing_preview``) against the fixed one, each with the preview at most 0.35
 or 0.5 s. ``rtk`` tries a stiffer cross-track gain while the fix is RTK fixed
-(``StanleyPlusParams.k_rtk``; ``k`` otherwise): every drive of ``stanley-plus`` that fails on the
-tuning roads fails with the fix not RTK fixed in the 3 s before.
+(``StanleyPlusParams.k_rtk``; ``k`` otherwise; every drive of ``stanley-plus`` that fails on the
+tuning roads fails with the fix not RTK fixed in the 3 s before), each without and with the
+softening that keeps the lateral loop's damping (``damping``).
 """
 
 from __future__ import annotations
@@ -45,7 +46,7 @@ GAINS = ("delay", "k_yaw", "k")
 PREVIEW = ("preview", "window")
 LATERAL = ("k", "k_yaw")
 SWING = ("swing_preview", "preview")
-RTK = ("k_rtk",)
+RTK = ("k_rtk", "damping")
 LATERAL_BOUND = 1.1  # issue 16: RMSE lateral at most 1.1 x stanley-gps's
 
 
@@ -61,7 +62,7 @@ GRIDS = {  # stage: (its candidates, the columns that tell them apart)
     "gains-with-preview": (_gains(StanleyPlusParams().preview), GAINS),  # the gains again, the preview on
     "lateral": ([StanleyPlusParams(k=k, k_yaw=ky) for k in (0.3, 0.5, 0.7, 1.0) for ky in (0.05, 0.1)], LATERAL),
     "swing": ([StanleyPlusParams(swing_preview=sw, preview=pv) for sw in (False, True) for pv in (0.35, 0.5)], SWING),
-    "rtk": ([StanleyPlusParams(k_rtk=k) for k in (None, 0.5, 0.7, 1.0)], RTK),  # the gain with RTK fixed; k else
+    "rtk": ([StanleyPlusParams(k_rtk=k, damping=d) for d in (None, 0.7) for k in (None, 0.5, 0.7, 1.0)], RTK),
 }
 
 

@@ -65,9 +65,11 @@ if TYPE_CHECKING:
 class StanleyPlusParams:
     rate_hz: float = 20.0  # [Hz] the pose is carried on between fixes, so it can run at the observer's rate
     k: float = 0.3  # [1/s] cross-track gain: small errors decay with time constant 1/k
-    k_rtk: float | None = 0.5  # [1/s] the cross-track gain while the fix is RTK fixed (None: k): 1-2 cm of
+    k_rtk: float | None = 0.7  # [1/s] the cross-track gain while the fix is RTK fixed (None: k): 1-2 cm of
     # position noise then, against 0.1-1 m with RTK float or worse, where a stiff gain steers on the noise
-    k_soft: float = 1.0  # [m/s] softening of the cross-track term at low speed
+    k_soft: float = 1.0  # [m/s] softening of the cross-track term at low speed ...
+    damping: float | None = 0.7  # [-] ... at least 4 damping^2 L k, so that the lateral error's linearised loop
+    # keeps this damping ratio down to standstill (None: k_soft alone)
     k_yaw: float | None = 0.05  # [s] yaw-rate damping (None: the steering's dead time + lag + one period)
     delay: float | None = 0.0  # [s] the pose is predicted this far ahead (None: dead time + lag)
     feedforward: bool = True  # the front tyres' slip angle, (K_us + g_r) v^2 kappa
@@ -82,7 +84,7 @@ class StanleyPlusParams:
             value = getattr(self, name)
             if value is not None and not (math.isfinite(value) and value >= 0.0):
                 raise ValueError(f"StanleyPlusParams.{name} is a time of at least 0 s, not {value}")
-        for name in ("k", "k_rtk"):
+        for name in ("k", "k_rtk", "damping"):
             value = getattr(self, name)
             if value is not None and not (math.isfinite(value) and value >= 0.0):
                 raise ValueError(f"StanleyPlusParams.{name} is a gain of at least 0 /s, not {value}")
@@ -91,7 +93,7 @@ class StanleyPlusParams:
 STANLEY_PLUS = StanleyPlusParams()
 # k at every fix quality: the hybrid's Stanley row, whose fault and road campaigns ran with it (k_rtk is not yet
 # tried there: docs/trackers.md)
-ONE_GAIN = StanleyPlusParams(k_rtk=None)
+ONE_GAIN = StanleyPlusParams(k_rtk=None, damping=None)
 LOCALIZATION = LocalizationParams(yaw_to_now=True, heading=HEADING)
 
 
@@ -133,8 +135,16 @@ class StanleyPlusGps(MapFollower):
 
     def reset(self, steer: float = 0.0, station: float | None = None) -> None:
         self._steer = steer
-        self._k = self.p.k  # [1/s] the cross-track gain of this cycle
+        self._set_gain(self.p.k)
         self.client.reset(station)
+
+    def _set_gain(self, k: float) -> None:
+        """The cross-track gain k [1/s] of this cycle and its softening [m/s]: with the heading term, small
+        errors follow e'' + (v/L) e' + v^2 k / (L (k_soft + v)) e = 0, whose damping ratio
+        sqrt((k_soft + v) / (4 L k)) stays at least ``damping`` at any speed with k_soft >= 4 damping^2 L k."""
+        p = self.p
+        self._k = k
+        self._k_soft = p.k_soft if p.damping is None else max(p.k_soft, 4.0 * p.damping**2 * self.vehicle.wheelbase * k)
 
     def command(self, obs: Observation) -> SteeringCommand:
         pose, rows, lo = self.client.locate(obs)
@@ -142,7 +152,8 @@ class StanleyPlusGps(MapFollower):
         if not math.isfinite(r):
             raise ObservationError(f"{self.name} needs a finite IMU yaw rate, got {r}")
         p = self.p
-        self._k = p.k_rtk if p.k_rtk is not None and obs.gnss is not None and obs.gnss.quality == RTK_FIXED else p.k
+        self._set_gain(p.k_rtk if p.k_rtk is not None and obs.gnss is not None and obs.gnss.quality == RTK_FIXED
+                       else p.k)
         return SteeringCommand(self.steer_window(rows, lo, lo + N_WAYPOINTS, pose.x, pose.y, pose.yaw, pose.v, r,
                                                  self.client.s), self.name)
 
@@ -171,7 +182,7 @@ class StanleyPlusGps(MapFollower):
         # with the rear axle on a circle and tangent to it, the front axle lies L^2 kappa / 2 outside it:
         # that offset is the geometry of following the path, not an error to steer against
         e -= 0.5 * L * L * kappa
-        delta = (wrap_angle(path_yaw - yaw_p) + math.atan(self._k * e / (p.k_soft + max(v, 0.0)))
+        delta = (wrap_angle(path_yaw - yaw_p) + math.atan(self._k * e / (self._k_soft + max(v, 0.0)))
                  + self._slip * v * v * kappa - self._k_yaw * (yaw_rate - v * kappa))
         if p.preview is not None:
             # psi_e is the path's turn from the rear axle's station to the front axle's nearest point (atan(L kappa)

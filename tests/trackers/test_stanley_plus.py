@@ -158,12 +158,30 @@ def test_the_stiffer_cross_track_gain_holds_only_while_the_fix_is_rtk_fixed(circ
     def steer(params, quality):
         return StanleyPlusGps(CAR, circle.hdmap, params).command(obs(quality)).steer
 
-    plain, stiff = StanleyPlusParams(k=0.3, k_rtk=None), StanleyPlusParams(k=0.3, k_rtk=1.0)
+    plain, stiff = (StanleyPlusParams(k=0.3, k_rtk=k, damping=None) for k in (None, 1.0))
     assert steer(plain, 4) < 0.0  # left of the path: steer right
     assert steer(stiff, 4) < 2.5 * steer(plain, 4)  # three times the gain: about three times the angle
     assert steer(stiff, 5) == steer(plain, 5)  # RTK float: the gain k
     with pytest.raises(ValueError, match="k_rtk"):
         StanleyPlusParams(k_rtk=-1.0)
+
+
+def test_the_softening_keeps_the_lateral_loop_damped_at_walking_pace(circle):
+    """With ``damping`` the cross-track term k e / (k_soft + v) is softened by at least 4 damping^2 L k
+    (3.7 m/s for k = 0.7/s): at 1 m/s the command for the same error is (1 + 1) / (3.7 + 1) of the
+    undamped one, at 20 m/s within 12 % of it."""
+    from hybridtrack.sensors.imu import ImuSample
+    from hybridtrack.sensors.nmea import GnssFix
+
+    def steer(damping, v):
+        fix = GnssFix(time_of_day=0.0, lat=35.7 + 0.3 / 111_000, lon=128.4502, quality=4, hdop=0.8, satellites=12,
+                      stamp=0.95)
+        obs = Observation(t=1.0, speed=v, gnss=fix, imu=ImuSample(stamp=1.0, yaw=0.0, yaw_rate=0.0))
+        return StanleyPlusGps(CAR, circle.hdmap, StanleyPlusParams(k_rtk=0.7, damping=damping)).command(obs).steer
+
+    soft = 4 * 0.7**2 * CAR.wheelbase * 0.7
+    assert steer(0.7, 1.0) / steer(None, 1.0) == pytest.approx((1.0 + 1.0) / (soft + 1.0), rel=0.05)
+    assert 0.88 < steer(0.7, 20.0) / steer(None, 20.0) < 1.0
 
 
 def test_the_hybrids_stanley_row(circle):
