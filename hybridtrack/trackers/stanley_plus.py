@@ -33,7 +33,11 @@ time plus lag, 0.13 s) and were then tuned on generated roads below road seed 10
 (``tools/tune_stanley_plus.py``, docs/trackers.md): k = 0.3/s, k_yaw = 0.05 s, no prediction;
 then, with those gains, preview 0.35 s (the actuator's dead time and lag, 0.13 s, plus about a
 third of the 0.7 s its rate limit needs to swing 20 deg between a roundabout's arcs) and window
-0.35 s, which became 0.2 s when the pose below came in.
+0.35 s, which became 0.2 s when the pose below came in; then k_rtk = 0.7/s, the cross-track gain
+while the fix is RTK fixed (its position good to 1-2 cm; k = 0.3/s stays for RTK float and worse,
+where every drive the tuning roads saw lost was lost), with the softening k_soft at least
+4 damping^2 L k (damping 0.7), so that the lateral error's linearised loop stays damped at
+walking pace.
 
 Its pose (beyond ``stanley-gps``'s, ``LOCALIZATION``): the IMU yaw carried on to the cycle's time
 with the yaw rate (a sample 10 ms old lags 0.09 deg in a 53 m curve at 30 km/h) and without the
