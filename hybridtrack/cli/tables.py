@@ -179,7 +179,8 @@ def campaign_tables(summary: dict, trackers: list[str]) -> list[Table]:
         t3.add_column(t, justify="right")
     for c in names:
         t3.add_row(c, *(str(causes.get(t, {}).get(c, 0)) for t in trackers))
-    return [t1, t2, t3]
+    hybrids = best["singles"] and any(h in best for h in trackers)  # the bound means something only then
+    return [t1, t2, t3] if hybrids else [t1, t3]
 
 
 def replay_table(result) -> Table:

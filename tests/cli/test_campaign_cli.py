@@ -155,3 +155,15 @@ def test_generated_roads_are_kept_where_the_json_names_them(tmp_path):
     runs = json.loads(out.read_text())["runs"]
     assert {r["tracker"] for r in runs} == {"reference", "pp-gps"}
     assert all(Path(r["file"]).is_file() and Path(r["file"]).parent == tmp_path / "c-roads" for r in runs)
+
+
+def test_a_campaign_without_a_hybrid_prints_no_best_single_bound(tmp_path):
+    from hybridtrack.cli.tables import campaign_tables
+
+    f = _builtin("straight", tmp_path)
+    plain = run_campaign([f], ["reference", "pp-gps"], [0], workers=1)
+    titles = [t.title for t in campaign_tables(plain["summary"], plain["summary"]["trackers"])]
+    assert not any("Best single" in t for t in titles) and len(titles) == 2
+    both = run_campaign([f], ["reference", "pp-gps", "hybrid"], [0], workers=1)
+    titles = [t.title for t in campaign_tables(both["summary"], both["summary"]["trackers"])]
+    assert any("Best single tracker bound: 1 drives where one of pp-gps succeeds" in t for t in titles)
