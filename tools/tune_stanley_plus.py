@@ -23,7 +23,8 @@ that bound where none is within it). ``swing`` tries the preview that shrinks to
 or 0.5 s. ``rtk`` tries a stiffer cross-track gain while the fix is RTK fixed
 (``StanleyPlusParams.k_rtk``; ``k`` otherwise; every drive of ``stanley-plus`` that fails on the
 tuning roads fails with the fix not RTK fixed in the 3 s before), each without and with the
-softening that keeps the lateral loop's damping (``damping``).
+softening at walking pace (``walking_gain``). The stages before it tune the one gain k on
+``ONE_GAIN`` (no ``k_rtk``, no ``walking_gain``), as they were run.
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ from __future__ import annotations
 import argparse
 import json
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from functools import partial
 from pathlib import Path
 
@@ -39,30 +40,35 @@ from hybridtrack.maps.scenario import load_scenario
 from hybridtrack.metrics import summarize
 from hybridtrack.sim import simulate
 from hybridtrack.trackers.stanley import StanleyGps
-from hybridtrack.trackers.stanley_plus import StanleyPlusGps, StanleyPlusParams
+from hybridtrack.trackers.stanley_plus import ONE_GAIN, StanleyPlusGps, StanleyPlusParams
 from hybridtrack.vehicle import IONIQ_ELECTRIC_2020 as CAR
 
 GAINS = ("delay", "k_yaw", "k")
 PREVIEW = ("preview", "window")
 LATERAL = ("k", "k_yaw")
 SWING = ("swing_preview", "preview")
-RTK = ("k_rtk", "damping")
+RTK = ("k_rtk", "walking_gain")
 LATERAL_BOUND = 1.1  # issue 16: RMSE lateral at most 1.1 x stanley-gps's
 
 
+def _one(**change) -> StanleyPlusParams:
+    """The stages before ``rtk`` tune the one gain k (the hybrid's row still runs on it): ONE_GAIN changed."""
+    return replace(ONE_GAIN, **change)
+
+
 def _gains(preview: float | None) -> list[StanleyPlusParams]:
-    return [StanleyPlusParams(delay=d, k_yaw=ky, k=k, preview=preview) for d in (0.0, 0.065, 0.13)
+    return [_one(delay=d, k_yaw=ky, k=k, preview=preview) for d in (0.0, 0.065, 0.13)
             for ky in (0.0, 0.05) for k in (0.3, 0.5, 0.7)]
 
 
 GRIDS = {  # stage: (its candidates, the columns that tell them apart)
     "gains": (_gains(None), GAINS),
-    "preview": ([StanleyPlusParams(preview=None)] + [StanleyPlusParams(preview=pv, window=w)
-                                                     for pv in (0.25, 0.3, 0.35) for w in (0.2, 0.35)], PREVIEW),
-    "gains-with-preview": (_gains(StanleyPlusParams().preview), GAINS),  # the gains again, the preview on
-    "lateral": ([StanleyPlusParams(k=k, k_yaw=ky) for k in (0.3, 0.5, 0.7, 1.0) for ky in (0.05, 0.1)], LATERAL),
-    "swing": ([StanleyPlusParams(swing_preview=sw, preview=pv) for sw in (False, True) for pv in (0.35, 0.5)], SWING),
-    "rtk": ([StanleyPlusParams(k_rtk=k, damping=d) for d in (None, 0.7) for k in (None, 0.5, 0.7, 1.0)], RTK),
+    "preview": ([_one(preview=None)] + [_one(preview=pv, window=w) for pv in (0.25, 0.3, 0.35) for w in (0.2, 0.35)],
+                PREVIEW),
+    "gains-with-preview": (_gains(ONE_GAIN.preview), GAINS),  # the gains again, the preview on
+    "lateral": ([_one(k=k, k_yaw=ky) for k in (0.3, 0.5, 0.7, 1.0) for ky in (0.05, 0.1)], LATERAL),
+    "swing": ([_one(swing_preview=sw, preview=pv) for sw in (False, True) for pv in (0.35, 0.5)], SWING),
+    "rtk": ([StanleyPlusParams(k_rtk=k, walking_gain=w) for w in (None, 0.19) for k in (None, 0.5, 0.7, 1.0)], RTK),
 }
 
 

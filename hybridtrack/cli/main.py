@@ -403,10 +403,11 @@ def campaign(
     """Robustness campaign: every tracker on every road (a folder of scenario files, or generated
     roads), success with Wilson intervals, the best-single-tracker bound, the failure causes."""
     import tempfile
+    from contextlib import nullcontext
 
     from hybridtrack.campaign.runner import CampaignError, check_counts, discover, run_campaign
     from hybridtrack.cli.tables import campaign_tables
-    from hybridtrack.roads import generate_roads, get_profile
+    from hybridtrack.roads import check_generate, generate_roads, get_profile
     from hybridtrack.sim.perception import check_perception
     from hybridtrack.trackers.registry import BUILTINS
 
@@ -419,26 +420,29 @@ def campaign(
     check_executor(executor, address)
     trackers_ = tracker or list(BUILTINS)
     tmp = None
-    # one executor for the roads' checks and the drives: Ray is started (or joined) once, and the inner
+    if generate is not None:  # the roads are kept where the results that name them are
+        if report is not None:
+            roads_dir = report / "roads"
+        elif json_path is not None:
+            roads_dir = json_path.parent / f"{json_path.stem}-roads"
+        else:
+            tmp = tempfile.TemporaryDirectory(prefix="hybridtrack-roads-")
+            roads_dir = Path(tmp.name)
+        check_generate(generate, seed, profile, roads_dir, workers, executor, address)
+    else:
+        files = discover(folder)
+    # on Ray, one instance for the roads' checks and the drives: started (or joined) once, and the inner
     # make_executor calls find it running and leave it so
-    with make_executor(executor, workers, address), Bar("campaign") as bar:
+    shared = make_executor(executor, workers, address) if executor == "ray" and generate is not None else nullcontext()
+    with shared, Bar("campaign") as bar:
         task = bar.add_task("", total=None)
-        if generate is not None:  # the roads are kept where the results that name them are
-            if report is not None:
-                roads_dir = report / "roads"
-            elif json_path is not None:
-                roads_dir = json_path.parent / f"{json_path.stem}-roads"
-            else:
-                tmp = tempfile.TemporaryDirectory(prefix="hybridtrack-roads-")
-                roads_dir = Path(tmp.name)
+        if generate is not None:
             made = generate_roads(generate, seed, roads_dir, profile, workers=workers, executor=executor,
                                   address=address, progress=lambda done, total, name: bar.update(
                                       task, completed=done, total=total, description=f"generating {name}"))
             files = made.written
             for name, why in made.skipped:
                 console.print(f"[yellow]skipped {name}:[/yellow] not drivable, the reference failed ({why})")
-        else:
-            files = discover(folder)
         try:
             result = run_campaign(files, trackers_, list(range(seeds)), workers, perception,
                                   lambda done, total, what: bar.update(task, completed=done, total=total,

@@ -154,7 +154,8 @@ def _pct(rate: dict) -> tuple[str, str]:
 
 def campaign_tables(summary: dict, trackers: list[str]) -> list[Table]:
     """A campaign's summary: success per tracker (all drives and the drives the reference
-    completes), the best-single-tracker bound with each hybrid's misses, and the failure causes."""
+    completes), the best-single-tracker bound with each hybrid's misses (where the campaign has a
+    single tracker and a hybrid), and the failure causes."""
     ref_ok = summary.get("reference_ok")
     t1 = Table(title=f"Success: {summary['drives']} drives ({summary['roads']} roads x noise seeds {summary['seeds']})")
     for text in ("tracker", "every drive", "Wilson 95 %", "drives the reference completes", "Wilson 95 %", "errors"):
@@ -162,14 +163,9 @@ def campaign_tables(summary: dict, trackers: list[str]) -> list[Table]:
     for t in trackers:
         t1.add_row(t, *_pct(summary[t]), *(_pct(ref_ok[t]) if ref_ok else ("-", "-")), str(summary[t]["errors"]))
     best = summary["best_single"]
-    t2 = Table(title=f"Best single tracker bound: {best['drives']} drives where one of {', '.join(best['singles'])} "
-               "succeeds")
-    for text in ("hybrid", "succeeds on the bound", "Wilson 95 %", "missed (road / seed)"):
-        t2.add_column(text, justify="left" if text in ("hybrid", "missed (road / seed)") else "right")
-    for h in (k for k in trackers if k in best):
-        missed = best[h]["missed"]
-        names = ", ".join(f"{m['scenario']}/{m['seed']}" for m in missed[:8]) + (" ..." if len(missed) > 8 else "")
-        t2.add_row(h, *_pct(best[h]), names or "none")
+    tables = [t1]
+    if best["singles"] and any(h in best for h in trackers):  # the bound means something only then
+        tables.append(_bound_table(best, trackers))
     causes = summary["causes"]
     seen = {c for t in trackers for c in causes.get(t, {})}
     names = [c for c in CAUSES if c in seen] + sorted(seen.difference(CAUSES))  # in the order of the rules
@@ -179,8 +175,20 @@ def campaign_tables(summary: dict, trackers: list[str]) -> list[Table]:
         t3.add_column(t, justify="right")
     for c in names:
         t3.add_row(c, *(str(causes.get(t, {}).get(c, 0)) for t in trackers))
-    hybrids = best["singles"] and any(h in best for h in trackers)  # the bound means something only then
-    return [t1, t2, t3] if hybrids else [t1, t3]
+    return [*tables, t3]
+
+
+def _bound_table(best: dict, trackers: list[str]) -> Table:
+    """The best-single-tracker bound and, per hybrid, the drives of it that the hybrid missed."""
+    t2 = Table(title=f"Best single tracker bound: {best['drives']} drives where one of {', '.join(best['singles'])} "
+               "succeeds")
+    for text in ("hybrid", "succeeds on the bound", "Wilson 95 %", "missed (road / seed)"):
+        t2.add_column(text, justify="left" if text in ("hybrid", "missed (road / seed)") else "right")
+    for h in (k for k in trackers if k in best):
+        missed = best[h]["missed"]
+        names = ", ".join(f"{m['scenario']}/{m['seed']}" for m in missed[:8]) + (" ..." if len(missed) > 8 else "")
+        t2.add_row(h, *_pct(best[h]), names or "none")
+    return t2
 
 
 def replay_table(result) -> Table:

@@ -28,6 +28,7 @@ from hybridtrack.units import G
 from hybridtrack.vehicle.models import lateral_step, model_params
 
 RTK_FIXED = 4  # GGA fix quality of an RTK fixed solution (sensors.nmea's, not imported: it loads pynmea2)
+HDOP_LIMIT = 3.0  # [-] a fix with this HDOP or more is unreliable (paper Table 2; observer.reliability's)
 
 
 @dataclass(frozen=True)
@@ -37,7 +38,7 @@ class HeadingParams:
     max_window: float = 6.0  # [s] ... but no longer than this (a car that stands still measures nothing)
     max_gap: float = 0.5  # [s] a longer gap between RTK fixed fixes, or in the IMU, starts the window afresh
     fix_sigma: float = 0.013  # [m] per axis, RTK fixed (SPEC section 3: CEP 1 cm + 1 ppm of a 5 km baseline)
-    max_hdop: float = 3.0  # [-] a fix with this HDOP or more is unreliable (paper Table 2)
+    max_hdop: float = HDOP_LIMIT  # [-] a fix with this HDOP or more is unreliable (paper Table 2)
     prior: float = math.radians(0.1)  # [rad] the bias at start (HWT901B: 0.1 deg dynamic accuracy)
     walk: float = math.radians(0.03)  # [rad / sqrt(s)] how fast it wanders (DeadReckoningParams.bias_walk)
     slip_error: float = 0.25  # [-] the share of the modelled slip that may be wrong (calibrated tyres)

@@ -36,8 +36,8 @@ third of the 0.7 s its rate limit needs to swing 20 deg between a roundabout's a
 0.35 s, which became 0.2 s when the pose below came in; then k_rtk = 0.7/s, the cross-track gain
 while the fix is RTK fixed (its position good to 1-2 cm; k = 0.3/s stays for RTK float and worse,
 where every drive the tuning roads saw lost was lost), with the softening k_soft at least
-4 damping^2 L k (damping 0.7), so that the lateral error's linearised loop stays damped at
-walking pace.
+k / walking_gain: at walking pace the term steers at most 0.19 rad per metre of error whatever k
+is (a stiffer gain is for speed; in the real maps' tight turns at 1-2 m/s it swung the steering).
 
 Its pose (beyond ``stanley-gps``'s, ``LOCALIZATION``): the IMU yaw carried on to the cycle's time
 with the yaw rate (a sample 10 ms old lags 0.09 deg in a 53 m curve at 30 km/h) and without the
@@ -55,7 +55,7 @@ import numpy as np
 
 from hybridtrack.errors import MapError, ObservationError
 from hybridtrack.trackers.base import Observation, SteeringCommand, require_map
-from hybridtrack.trackers.heading import HEADING, RTK_FIXED
+from hybridtrack.trackers.heading import HDOP_LIMIT, HEADING, RTK_FIXED
 from hybridtrack.trackers.localization import N_WAYPOINTS, LocalizationParams, MapFollower
 from hybridtrack.trackers.spline import nearest_sample
 from hybridtrack.units import wrap_angle
@@ -69,11 +69,11 @@ if TYPE_CHECKING:
 class StanleyPlusParams:
     rate_hz: float = 20.0  # [Hz] the pose is carried on between fixes, so it can run at the observer's rate
     k: float = 0.3  # [1/s] cross-track gain: small errors decay with time constant 1/k
-    k_rtk: float | None = 0.7  # [1/s] the cross-track gain while the fix is RTK fixed (None: k): 1-2 cm of
-    # position noise then, against 0.1-1 m with RTK float or worse, where a stiff gain steers on the noise
+    k_rtk: float | None = 0.7  # [1/s] the cross-track gain while the fix is RTK fixed with HDOP below 3 (None: k):
+    # 1-2 cm of position noise then, against 0.1-1 m with RTK float or worse, where a stiff gain steers on the noise
     k_soft: float = 1.0  # [m/s] softening of the cross-track term at low speed ...
-    damping: float | None = 0.7  # [-] ... at least 4 damping^2 L k, so that the lateral error's linearised loop
-    # keeps this damping ratio down to standstill (None: k_soft alone)
+    walking_gain: float | None = 0.19  # [rad/m] ... at least k / walking_gain: at standstill the term steers at
+    # most this much per metre of error, whatever k is (None: k_soft alone)
     k_yaw: float | None = 0.05  # [s] yaw-rate damping (None: the steering's dead time + lag + one period)
     delay: float | None = 0.0  # [s] the pose is predicted this far ahead (None: dead time + lag)
     feedforward: bool = True  # the front tyres' slip angle, (K_us + g_r) v^2 kappa
@@ -88,16 +88,18 @@ class StanleyPlusParams:
             value = getattr(self, name)
             if value is not None and not (math.isfinite(value) and value >= 0.0):
                 raise ValueError(f"StanleyPlusParams.{name} is a time of at least 0 s, not {value}")
-        for name in ("k", "k_rtk", "damping"):
+        for name, what in (("k", "a gain of at least 0 /s"), ("k_rtk", "a gain of at least 0 /s"),
+                           ("k_soft", "a speed above 0 m/s"), ("walking_gain", "a gain above 0 rad/m")):
             value = getattr(self, name)
-            if value is not None and not (math.isfinite(value) and value >= 0.0):
-                raise ValueError(f"StanleyPlusParams.{name} is a gain of at least 0 /s, not {value}")
+            if value is not None and not (math.isfinite(value) and (value >= 0.0 if name in ("k", "k_rtk")
+                                                                    else value > 0.0)):
+                raise ValueError(f"StanleyPlusParams.{name} is {what}, not {value}")
 
 
 STANLEY_PLUS = StanleyPlusParams()
 # k at every fix quality: the hybrid's Stanley row, whose fault and road campaigns ran with it (k_rtk is not yet
 # tried there: docs/trackers.md)
-ONE_GAIN = StanleyPlusParams(k_rtk=None, damping=None)
+ONE_GAIN = StanleyPlusParams(k_rtk=None, walking_gain=None)
 LOCALIZATION = LocalizationParams(yaw_to_now=True, heading=HEADING)
 
 
@@ -135,36 +137,32 @@ class StanleyPlusGps(MapFollower):
         self._kin_sum = np.concatenate([[0.0], np.cumsum(kin)])
         self._slip = (vehicle.understeer_gradient + vehicle.rear_slip_gain) if p.feedforward else 0.0
         self._lead = vehicle.steer_dead_time + vehicle.steer_lag  # [s] the shortest swing preview
+
+        def gain(k: float) -> tuple[float, float]:  # (k [1/s], its softening [m/s])
+            return k, p.k_soft if p.walking_gain is None else max(p.k_soft, k / p.walking_gain)
+
+        self._gains = gain(p.k), gain(p.k_rtk if p.k_rtk is not None else p.k)  # (otherwise, RTK fixed)
         self.reset()
 
     def reset(self, steer: float = 0.0, station: float | None = None) -> None:
         self._steer = steer
-        self._set_gain(self.p.k)
         self.client.reset(station)
-
-    def _set_gain(self, k: float) -> None:
-        """The cross-track gain k [1/s] of this cycle and its softening [m/s]: with the heading term, small
-        errors follow e'' + (v/L) e' + v^2 k / (L (k_soft + v)) e = 0, whose damping ratio
-        sqrt((k_soft + v) / (4 L k)) stays at least ``damping`` at any speed with k_soft >= 4 damping^2 L k."""
-        p = self.p
-        self._k = k
-        self._k_soft = p.k_soft if p.damping is None else max(p.k_soft, 4.0 * p.damping**2 * self.vehicle.wheelbase * k)
 
     def command(self, obs: Observation) -> SteeringCommand:
         pose, rows, lo = self.client.locate(obs)
         r = obs.imu.yaw_rate if obs.imu is not None else math.nan
         if not math.isfinite(r):
             raise ObservationError(f"{self.name} needs a finite IMU yaw rate, got {r}")
-        p = self.p
-        self._set_gain(p.k_rtk if p.k_rtk is not None and obs.gnss is not None and obs.gnss.quality == RTK_FIXED
-                       else p.k)
+        fix = obs.gnss  # (locate has checked it: fresh, with a position)
+        rtk = fix is not None and fix.quality == RTK_FIXED and math.isfinite(fix.hdop) and fix.hdop < HDOP_LIMIT
         return SteeringCommand(self.steer_window(rows, lo, lo + N_WAYPOINTS, pose.x, pose.y, pose.yaw, pose.v, r,
-                                                 self.client.s), self.name)
+                                                 self.client.s, rtk), self.name)
 
     def steer_window(self, rows, lo: int, hi: int, x: float, y: float, yaw: float, v: float, yaw_rate: float,
-                     station: float) -> float:
+                     station: float, rtk: bool = False) -> float:
         """One cycle on the evenly spaced map rows[lo:hi] from the rear axle's waypoint on, the pose
-        (x, y, yaw) of the rear axle matched at ``station``, speed v and IMU yaw rate."""
+        (x, y, yaw) of the rear axle matched at ``station``, speed v and IMU yaw rate; ``rtk``: the
+        fix is RTK fixed with a good HDOP (the cross-track gain ``k_rtk``, otherwise ``k``)."""
         veh, p = self.vehicle, self.p
         dx, dy, dyaw = self.motion
         if dx != 0.0 or dy != 0.0 or dyaw != 0.0:
@@ -186,7 +184,8 @@ class StanleyPlusGps(MapFollower):
         # with the rear axle on a circle and tangent to it, the front axle lies L^2 kappa / 2 outside it:
         # that offset is the geometry of following the path, not an error to steer against
         e -= 0.5 * L * L * kappa
-        delta = (wrap_angle(path_yaw - yaw_p) + math.atan(self._k * e / (self._k_soft + max(v, 0.0)))
+        k, k_soft = self._gains[rtk]
+        delta = (wrap_angle(path_yaw - yaw_p) + math.atan(k * e / (k_soft + max(v, 0.0)))
                  + self._slip * v * v * kappa - self._k_yaw * (yaw_rate - v * kappa))
         if p.preview is not None:
             # psi_e is the path's turn from the rear axle's station to the front axle's nearest point (atan(L kappa)

@@ -157,13 +157,14 @@ def test_generated_roads_are_kept_where_the_json_names_them(tmp_path):
     assert all(Path(r["file"]).is_file() and Path(r["file"]).parent == tmp_path / "c-roads" for r in runs)
 
 
-def test_a_campaign_without_a_hybrid_prints_no_best_single_bound(tmp_path):
+def test_a_campaign_without_a_hybrid_or_a_single_tracker_prints_no_best_single_bound(tmp_path):
     from hybridtrack.cli.tables import campaign_tables
 
     f = _builtin("straight", tmp_path)
-    plain = run_campaign([f], ["reference", "pp-gps"], [0], workers=1)
-    titles = [t.title for t in campaign_tables(plain["summary"], plain["summary"]["trackers"])]
-    assert not any("Best single" in t for t in titles) and len(titles) == 2
+    for trackers in (["reference", "pp-gps"], ["reference", "hybrid"]):  # no hybrid; no single tracker
+        plain = run_campaign([f], trackers, [0], workers=1)
+        titles = [t.title for t in campaign_tables(plain["summary"], plain["summary"]["trackers"])]
+        assert not any("Best single" in t for t in titles) and len(titles) == 2
     both = run_campaign([f], ["reference", "pp-gps", "hybrid"], [0], workers=1)
     titles = [t.title for t in campaign_tables(both["summary"], both["summary"]["trackers"])]
     assert any("Best single tracker bound: 1 drives where one of pp-gps succeeds" in t for t in titles)

@@ -1,6 +1,7 @@
 """stanley-plus: the full Stanley's terms, each doing what it is for, and bad input refused."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -10,7 +11,7 @@ from hybridtrack.metrics import summarize
 from hybridtrack.observer.hybrid import IMPROVED, PAPER, Hybrid, stanley_for
 from hybridtrack.sim import simulate
 from hybridtrack.trackers import Observation, make_tracker
-from hybridtrack.trackers.stanley_plus import StanleyPlusGps, StanleyPlusParams
+from hybridtrack.trackers.stanley_plus import ONE_GAIN, STANLEY_PLUS, StanleyPlusGps, StanleyPlusParams
 from hybridtrack.vehicle import IONIQ_ELECTRIC_2020 as CAR
 from tests.trackers import roads
 
@@ -146,46 +147,51 @@ def test_it_refuses_a_non_finite_yaw_rate(circle):
         trk.command(obs(float("inf"), imu_stamp=0.99))
 
 
-def test_the_stiffer_cross_track_gain_holds_only_while_the_fix_is_rtk_fixed(circle):
+def _off_the_run_in(v=5.0, quality=4, hdop=0.8):
+    """On the circle's run-in, heading along it, 0.3 m left of it (north); the fix fresh."""
     from hybridtrack.sensors.imu import ImuSample
     from hybridtrack.sensors.nmea import GnssFix
 
-    def obs(quality):  # on the run-in, heading along it, 0.3 m left of it (north)
-        fix = GnssFix(time_of_day=0.0, lat=35.7 + 0.3 / 111_000, lon=128.4502, quality=quality, hdop=0.8,
-                      satellites=12, stamp=0.95)
-        return Observation(t=1.0, speed=5.0, gnss=fix, imu=ImuSample(stamp=1.0, yaw=0.0, yaw_rate=0.0))
+    fix = GnssFix(time_of_day=0.0, lat=35.7 + 0.3 / 111_000, lon=128.4502, quality=quality, hdop=hdop, satellites=12,
+                  stamp=0.95)
+    return Observation(t=1.0, speed=v, gnss=fix, imu=ImuSample(stamp=1.0, yaw=0.0, yaw_rate=0.0))
 
-    def steer(params, quality):
-        return StanleyPlusGps(CAR, circle.hdmap, params).command(obs(quality)).steer
 
-    plain, stiff = (StanleyPlusParams(k=0.3, k_rtk=k, damping=None) for k in (None, 1.0))
+def test_the_stiffer_cross_track_gain_holds_only_while_the_fix_is_rtk_fixed(circle):
+    def steer(params, quality, hdop=0.8):
+        return StanleyPlusGps(CAR, circle.hdmap, params).command(_off_the_run_in(quality=quality, hdop=hdop)).steer
+
+    plain, stiff = (StanleyPlusParams(k=0.3, k_rtk=k, walking_gain=None) for k in (None, 1.0))
     assert steer(plain, 4) < 0.0  # left of the path: steer right
     assert steer(stiff, 4) < 2.5 * steer(plain, 4)  # three times the gain: about three times the angle
     assert steer(stiff, 5) == steer(plain, 5)  # RTK float: the gain k
+    assert steer(stiff, 4, hdop=4.0) == steer(plain, 4, hdop=4.0)  # RTK fixed on a poor geometry: k too
+    one = StanleyPlusGps(CAR, circle.hdmap, stiff)  # one tracker, the quality changing under it: no gain left over
+    one.command(_off_the_run_in(quality=4))
+    assert one.command(_off_the_run_in(quality=5)).steer == steer(stiff, 5)
     with pytest.raises(ValueError, match="k_rtk"):
         StanleyPlusParams(k_rtk=-1.0)
+    with pytest.raises(ValueError, match="k_soft"):
+        StanleyPlusParams(k_soft=0.0)
 
 
-def test_the_softening_keeps_the_lateral_loop_damped_at_walking_pace(circle):
-    """With ``damping`` the cross-track term k e / (k_soft + v) is softened by at least 4 damping^2 L k
-    (3.7 m/s for k = 0.7/s): at 1 m/s the command for the same error is (1 + 1) / (3.7 + 1) of the
-    undamped one, at 20 m/s within 12 % of it."""
-    from hybridtrack.sensors.imu import ImuSample
-    from hybridtrack.sensors.nmea import GnssFix
+def test_at_walking_pace_the_cross_track_term_steers_at_most_walking_gain_per_metre(circle):
+    """k_soft is raised to k / walking_gain (3.7 m/s for 0.7/s and 0.19 rad/m): at 1 m/s the command
+    for the same error is (1 + 1) / (3.7 + 1) of the one with k_soft = 1 m/s, at 20 m/s within 12 % of it."""
+    def steer(walking_gain, v):
+        params = StanleyPlusParams(k_rtk=0.7, walking_gain=walking_gain)
+        return StanleyPlusGps(CAR, circle.hdmap, params).command(_off_the_run_in(v)).steer
 
-    def steer(damping, v):
-        fix = GnssFix(time_of_day=0.0, lat=35.7 + 0.3 / 111_000, lon=128.4502, quality=4, hdop=0.8, satellites=12,
-                      stamp=0.95)
-        obs = Observation(t=1.0, speed=v, gnss=fix, imu=ImuSample(stamp=1.0, yaw=0.0, yaw_rate=0.0))
-        return StanleyPlusGps(CAR, circle.hdmap, StanleyPlusParams(k_rtk=0.7, damping=damping)).command(obs).steer
-
-    soft = 4 * 0.7**2 * CAR.wheelbase * 0.7
-    assert steer(0.7, 1.0) / steer(None, 1.0) == pytest.approx((1.0 + 1.0) / (soft + 1.0), rel=0.05)
-    assert 0.88 < steer(0.7, 20.0) / steer(None, 20.0) < 1.0
+    soft = 0.7 / 0.19
+    assert steer(0.19, 1.0) / steer(None, 1.0) == pytest.approx((1.0 + 1.0) / (soft + 1.0), rel=0.05)
+    assert 0.88 < steer(0.19, 20.0) / steer(None, 20.0) < 1.0
 
 
 def test_the_hybrids_stanley_row(circle):
     assert IMPROVED.stanley == "stanley-plus" and PAPER.stanley == "stanley-gps"
+    # one gain, k, as its campaigns ran: the stanley-plus of before k_rtk and walking_gain
+    assert Hybrid(CAR, circle.hdmap).trackers["stanley-gps"].p == ONE_GAIN
+    assert replace(STANLEY_PLUS, k_rtk=None, walking_gain=None) == ONE_GAIN
     assert isinstance(Hybrid(CAR, circle.hdmap).trackers["stanley-gps"], StanleyPlusGps)
     assert not isinstance(Hybrid(CAR, circle.hdmap, PAPER).trackers["stanley-gps"], StanleyPlusGps)
     with pytest.raises(HybridtrackError, match="stanley-gps or stanley-plus"):
