@@ -41,8 +41,8 @@ is (a stiffer gain is for speed; in the real maps' tight turns at 1-2 m/s it swu
 
 Its pose (beyond ``stanley-gps``'s, ``LOCALIZATION``): the IMU yaw carried on to the cycle's time
 with the yaw rate (a sample 10 ms old lags 0.09 deg in a 53 m curve at 30 km/h) and without the
-bias the RTK track shows (``trackers/heading.py``): with a cross-track gain of 0.3/s, a heading
-error b holds the car v b / k off the path, 6 cm for 0.1 deg at 40 km/h (2.6 cm with k_rtk).
+bias the RTK track shows (``trackers/heading.py``): a heading error b holds the car
+(k_soft + v) tan(b) / k off the path, 7 cm for 0.1 deg at 40 km/h with k = 0.3/s (4 cm with k_rtk).
 """
 
 from __future__ import annotations
