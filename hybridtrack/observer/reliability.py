@@ -3,8 +3,7 @@
 from __future__ import annotations
 
 from hybridtrack.sensors.nmea import QUALITY_RTK_FIXED, GnssFix
-
-HDOP_LIMIT = 3.0  # paper: "the normal operating standard of HDOP was set to 3 or less"
+from hybridtrack.trackers.heading import HDOP_LIMIT  # paper: HDOP of 3 or less (Table 2)
 
 
 def gps_reliable(fix: GnssFix | None, now: float | None = None, max_age: float = 0.5) -> bool:

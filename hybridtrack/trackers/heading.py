@@ -28,7 +28,12 @@ from hybridtrack.units import G
 from hybridtrack.vehicle.models import lateral_step, model_params
 
 RTK_FIXED = 4  # GGA fix quality of an RTK fixed solution (sensors.nmea's, not imported: it loads pynmea2)
-HDOP_LIMIT = 3.0  # [-] a fix with this HDOP or more is unreliable (paper Table 2; observer.reliability's)
+HDOP_LIMIT = 3.0  # [-] paper: "the normal operating standard of HDOP was set to 3 or less" (Table 2)
+
+
+def rtk_fixed(fix, max_hdop: float = HDOP_LIMIT) -> bool:
+    """The fix is RTK fixed with a position and a finite HDOP below ``max_hdop``."""
+    return fix.quality == RTK_FIXED and math.isfinite(fix.hdop) and fix.hdop < max_hdop and fix.has_position
 
 
 @dataclass(frozen=True)
@@ -148,7 +153,7 @@ class HeadingBias:
 
     def _take_fix(self, fix) -> None:
         p = self.p
-        good = fix.quality == RTK_FIXED and math.isfinite(fix.hdop) and fix.hdop < p.max_hdop and fix.has_position
+        good = rtk_fixed(fix, p.max_hdop)
         utm = fix_to_utm(fix, self.utm_zone) if good else None
         good = good and math.isfinite(utm[0]) and math.isfinite(utm[1]) and math.isfinite(fix.stamp)
         odo = self._odometry_at(fix.stamp) if good else None

@@ -55,7 +55,7 @@ import numpy as np
 
 from hybridtrack.errors import MapError, ObservationError
 from hybridtrack.trackers.base import Observation, SteeringCommand, require_map
-from hybridtrack.trackers.heading import HDOP_LIMIT, HEADING, RTK_FIXED
+from hybridtrack.trackers.heading import HEADING, rtk_fixed
 from hybridtrack.trackers.localization import N_WAYPOINTS, LocalizationParams, MapFollower
 from hybridtrack.trackers.spline import nearest_sample
 from hybridtrack.units import wrap_angle
@@ -154,7 +154,7 @@ class StanleyPlusGps(MapFollower):
         if not math.isfinite(r):
             raise ObservationError(f"{self.name} needs a finite IMU yaw rate, got {r}")
         fix = obs.gnss  # (locate has checked it: fresh, with a position)
-        rtk = fix is not None and fix.quality == RTK_FIXED and math.isfinite(fix.hdop) and fix.hdop < HDOP_LIMIT
+        rtk = fix is not None and rtk_fixed(fix)
         return SteeringCommand(self.steer_window(rows, lo, lo + N_WAYPOINTS, pose.x, pose.y, pose.yaw, pose.v, r,
                                                  self.client.s, rtk), self.name)
 
