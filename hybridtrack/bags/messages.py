@@ -22,6 +22,14 @@ OUR_TYPES = {
     COMMAND: "std_msgs/Header header\nstring tracker\nstring source\nbool ok\nfloat64 steer\nstring reason\n",
     CHOICE: "std_msgs/Header header\nstring active\nbool gps_reliable\nbool complex_road\nbool lane_reliable\n",
 }
+# Autoware's vehicle interface as other stacks record it (replay reads them; the comma2k19 import writes
+# them): the definitions of autoware_vehicle_msgs and of its predecessor autoware_auto_vehicle_msgs, the same
+# fields under both names. SteeringReport carries a bare stamp, not a header.
+_STEERING_REPORT = "builtin_interfaces/Time stamp\nfloat32 steering_tire_angle\n"
+_VELOCITY_REPORT = ("std_msgs/Header header\nfloat32 longitudinal_velocity\nfloat32 lateral_velocity\n"
+                    "float32 heading_rate\n")
+AUTOWARE_TYPES = {f"{pkg}/msg/{name}": text for pkg in ("autoware_vehicle_msgs", "autoware_auto_vehicle_msgs")
+                  for name, text in (("SteeringReport", _STEERING_REPORT), ("VelocityReport", _VELOCITY_REPORT))}
 
 
 @dataclass(frozen=True)
@@ -62,7 +70,7 @@ def typestore():
 
         raise HybridtrackError("ROS 2 bags need the rosbags package: pip install 'hybridtrack[bags]'") from exc
     store = get_typestore(Stores.ROS2_HUMBLE)
-    for name, text in OUR_TYPES.items():
+    for name, text in {**OUR_TYPES, **AUTOWARE_TYPES}.items():
         store.register(get_types_from_msg(text, name))
     return store
 
