@@ -13,6 +13,16 @@ Error model (SPEC section 3, paper Table 1):
   generator for it: the Doppler solution, white noise of ``velocity_sigma`` per axis times HDOP
   over nominal, whatever the RTK state (it needs no carrier-phase fix); frozen with the position.
   Without them RMC carries the body's speed and yaw, exactly.
+
+North (SPEC section 13). The simulator's velocity and yaw are in the UTM grid (yaw from grid
+east); RMC's course over ground is clockwise from TRUE north, as a real receiver writes it (it
+turns its ECEF velocity into the local east-north-up frame of its own solution). So the course
+written is ``grid_yaw_to_course(yaw_grid, gamma)`` = 90 deg - (yaw_grid - gamma), with gamma the
+meridian convergence at the reported position in the scenario's zone. A car driving grid north
+(yaw_grid = 90 deg) has the course gamma: at the DGIST campus (gamma = -0.32 deg, true north
+leans 0.32 deg to grid east there) it reports 359.68 deg, not 0, as the geodesic azimuth of that
+motion is. ``ConvergenceGrid`` gives gamma from the UTM position, at 1.5 us instead of pyproj's
+65 us (inverse projection and ``get_factors``), and as exact (1e-9 rad).
 """
 
 from __future__ import annotations
@@ -23,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hybridtrack.geo import utm_to_wgs84
+from hybridtrack.geo import DEFAULT_NORTH, grid_yaw_to_course, meridian_convergence_utm, utm_to_wgs84
 from hybridtrack.maps.scenario import GnssZone
 from hybridtrack.sensors.nmea import (
     QUALITY_NONE,
@@ -33,7 +43,6 @@ from hybridtrack.sensors.nmea import (
     format_gga,
     format_rmc,
 )
-from hybridtrack.units import yaw_to_course_deg
 
 CEP_PER_SIGMA = 1.1774  # CEP of a circular 2-D Gaussian, in units of the per-axis sigma
 SIM_EPOCH = dt.datetime(2021, 6, 1, 3, 0, 0, tzinfo=dt.UTC)  # UTC at simulation time 0
@@ -61,6 +70,62 @@ class GnssConfig:
         return (self.rtk_cep + self.rtk_ppm * 1e-6 * self.baseline_km * 1e3) / CEP_PER_SIGMA
 
 
+class ConvergenceGrid:
+    """The meridian convergence gamma [rad] of a UTM zone at a point (x east, y north) [m]:
+    ``yaw_grid = yaw_true + gamma`` (geo.py).
+
+    pyproj's value (``meridian_convergence_utm``: the inverse projection, then
+    ``Proj.get_factors``) costs about 65 us, too much for every 100 Hz IMU message of a recording
+    (which spends some 40 us a message in all, docs/recording.md), and needless: gamma is smooth
+    in the grid. It is about ``dlambda sin(phi)``, ``dlambda = x' / (N cos(phi))`` with x' the
+    offset from the central meridian, so it is nearly linear in x', and its curvature is mostly
+    the x' y term. Here gamma is pyproj's, exactly, at the corners of square cells of ``cell_m``
+    (each corner computed once, then kept), interpolated bilinearly inside a cell (u, v the
+    point's fractions of the cell from its corner (i, j))::
+
+        gamma = (1-u)(1-v) g(i,j) + u(1-v) g(i+1,j) + (1-u)v g(i,j+1) + uv g(i+1,j+1)
+
+    exact for 1, x, y and x y, and off by at most ``cell_m^2 / 8 (|g_xx| + |g_yy|)`` otherwise:
+    measured at most 1.2e-9 rad with 1 km cells (60 N at a zone's edge, gamma -3.03 deg; 5e-11
+    rad at the DGIST campus), against 1.7e-4 rad for the 0.01 deg an RMC course is written to. A
+    pure function of the point (not of the order of the calls), so runs stay bit-for-bit
+    deterministic; about 1.5 us a call.
+
+    Examples
+    --------
+    >>> from hybridtrack.geo import meridian_convergence_utm, wgs84_to_utm
+    >>> x, y = wgs84_to_utm(35.70, 128.45, 52)
+    >>> gamma = ConvergenceGrid(52)(x, y)
+    >>> round(math.degrees(gamma), 4), abs(gamma - meridian_convergence_utm(x, y, 52)) < 1e-9
+    (-0.321, True)
+    """
+
+    def __init__(self, zone: int, north: bool = DEFAULT_NORTH, cell_m: float = 1000.0):
+        if isinstance(zone, bool) or not (isinstance(zone, int | np.integer) and 1 <= zone <= 60):
+            raise ValueError(f"UTM zone must be an integer 1..60, got {zone!r}")
+        if not (math.isfinite(cell_m) and cell_m > 0.0):
+            raise ValueError(f"convergence grid cell must be a positive length [m], got {cell_m!r}")
+        self.zone, self.north, self.cell_m = int(zone), bool(north), float(cell_m)
+        self._corners: dict[tuple[int, int], float] = {}
+
+    def _corner(self, i: int, j: int) -> float:
+        gamma = self._corners.get((i, j))
+        if gamma is None:
+            gamma = self._corners[(i, j)] = meridian_convergence_utm(i * self.cell_m, j * self.cell_m, self.zone,
+                                                                     self.north)
+        return gamma
+
+    def __call__(self, x: float, y: float) -> float:
+        if not (math.isfinite(x) and math.isfinite(y)):
+            raise ValueError(f"meridian convergence needs a finite UTM point, got ({x}, {y})")
+        u, v = x / self.cell_m, y / self.cell_m
+        i, j = math.floor(u), math.floor(v)
+        fu, fv = u - i, v - j
+        c = self._corner
+        return ((c(i, j) * (1.0 - fu) + c(i + 1, j) * fu) * (1.0 - fv)
+                + (c(i, j + 1) * (1.0 - fu) + c(i + 1, j + 1) * fu) * fv)
+
+
 class SimulatedGnss:
     """Produces NMEA lines for the true antenna position, with the error model above."""
 
@@ -70,11 +135,12 @@ class SimulatedGnss:
         self.rng = rng
         self.rng_velocity = rng_velocity  # the Doppler velocity's noise (a stream of its own)
         self.zone_number = utm_zone
+        self.convergence = ConvergenceGrid(utm_zone)  # grid -> true north for the RMC course
         self._bias = np.zeros(2)
         self._direction = rng.uniform(-math.pi, math.pi)
         self._in_zone: GnssZone | None = None
         self._rtk_at: float | None = None  # when RTK fixed returns after a zone
-        self._frozen: tuple[float, ...] | None = None  # (x, y, speed, course) held while the output is frozen
+        self._frozen: tuple[float, ...] | None = None  # (x, y, speed, grid heading) held while the output is frozen
         self.quality = QUALITY_RTK_FIXED
         self.hdop = config.hdop_nominal
 
@@ -106,9 +172,11 @@ class SimulatedGnss:
 
     def measure(self, t: float, x: float, y: float, speed: float, yaw: float,
                 zone: GnssZone | None, tamper=None, velocity: tuple[float, float] | None = None) -> list[str]:
-        """GGA and RMC lines for the antenna at (x, y) UTM at time t [s]. ``tamper``: what the active
-        faults do to this epoch (faults/inject.py GnssTamper), or None. ``velocity``: the antenna's
-        ground velocity (east, north) [m/s], for the Doppler speed and course of RMC."""
+        """GGA and RMC lines for the antenna at (x, y) UTM at time t [s], ``yaw`` [rad] from grid
+        east. ``tamper``: what the active faults do to this epoch (faults/inject.py GnssTamper), or
+        None. ``velocity``: the antenna's ground velocity (grid east, grid north) [m/s], for the
+        Doppler speed and course of RMC. The course is written from true north, turned by the
+        meridian convergence at the position reported (a receiver's own solution)."""
         err = self._step_error(t, 1.0 / self.config.rate_hz, zone)
         quality, hdop = self.quality, self.hdop
         if tamper is not None:
@@ -117,19 +185,20 @@ class SimulatedGnss:
                 quality = QUALITY_RTK_FLOAT
             if tamper.hdop is not None:
                 hdop = max(hdop, tamper.hdop)
-        course = yaw_to_course_deg(yaw)
+        heading = yaw  # [rad] the velocity's direction from grid east
         if velocity is not None and self.rng_velocity is not None:  # the Doppler solution
             sigma = self.config.velocity_sigma * hdop / self.config.hdop_nominal
             ve, vn = np.asarray(velocity, dtype=float) + self.rng_velocity.normal(0.0, sigma, 2)
             speed = math.hypot(ve, vn)
-            course = yaw_to_course_deg(math.atan2(vn, ve))
+            heading = math.atan2(vn, ve)
         if (zone is not None and zone.freeze) or (tamper is not None and tamper.freeze):
             if self._frozen is None:
-                self._frozen = (x + err[0], y + err[1], speed, course)
-            mx, my, speed, course = self._frozen
+                self._frozen = (x + err[0], y + err[1], speed, heading)
+            mx, my, speed, heading = self._frozen
         else:
             self._frozen = None  # nothing freezes the output now: the next freeze starts afresh
             mx, my = x + err[0], y + err[1]
+        course = grid_yaw_to_course(heading, self.convergence(mx, my))  # [deg] from true north
         when = SIM_EPOCH + dt.timedelta(seconds=t)
         tod = when.hour * 3600 + when.minute * 60 + when.second + when.microsecond * 1e-6
         if quality == QUALITY_NONE:

@@ -2,6 +2,11 @@
 
 Simulation and a real receiver take the same path: the simulated receiver writes text, and
 ``NmeaReader`` parses text, whether it came from the simulator or from a log file.
+
+The reader keeps NMEA's own units and frame: latitude and longitude in degrees, and the RMC course
+over ground in degrees clockwise from true north, as the sentence says. It does not know the map,
+so it cannot turn a course into the map's grid; whoever uses the course does that once, with the
+meridian convergence at the fix (``geo.course_to_grid_yaw``, as dead reckoning's Doppler aid does).
 """
 
 from __future__ import annotations
@@ -30,7 +35,7 @@ class GnssFix:
     hdop: float  # [-], 99.9 when unknown
     satellites: int
     speed: float | None = None  # [m/s] over ground, from RMC
-    course: float | None = None  # [deg] clockwise from north, from RMC
+    course: float | None = None  # [deg] clockwise from TRUE north, from RMC (geo.course_to_grid_yaw: to the grid)
     date: dt.date | None = None  # from RMC
     stamp: float | None = None  # [s] the receiving clock's time of the measurement (simulation time)
     utm: tuple[float, float] | None = None  # [m] antenna position in UTM, when the receiver side converted it
@@ -74,7 +79,8 @@ def format_gga(time_of_day: float, lat: float | None, lon: float | None, quality
 
 def format_rmc(time_of_day: float, date: dt.date, lat: float | None, lon: float | None, speed: float,
                course: float, valid: bool, talker: str = "GN") -> str:
-    """An RMC sentence with checksum: speed [m/s] -> knots, course [deg] clockwise from north."""
+    """An RMC sentence with checksum: speed [m/s] -> knots, course [deg] clockwise from true north
+    (NMEA's; the caller turns a grid yaw into it: ``geo.grid_yaw_to_course``)."""
     if lat is None or lon is None or not valid:
         la = lah = lo = loh = ""
         valid = False

@@ -62,9 +62,12 @@ def test_frozen_receiver_repeats_its_position():
 
 
 def test_rmc_gives_the_antennas_doppler_velocity_with_its_noise_and_freezes_with_the_position():
-    from hybridtrack.units import course_deg_to_yaw
+    from hybridtrack.geo import course_to_grid_yaw, meridian_convergence
 
-    velocity = (6.0, 8.0)  # [m/s] east, north: 10 m/s heading 53.13 deg from east
+    def grid_yaw(course_deg):  # RMC's course is from true north: the grid's yaw, as dead reckoning reads it
+        return course_to_grid_yaw(course_deg, meridian_convergence(35.70, 128.45, 52))
+
+    velocity = (6.0, 8.0)  # [m/s] grid east, grid north: 10 m/s heading 53.13 deg from grid east
     gnss = SimulatedGnss(GnssConfig(), np.random.default_rng(3), 52, np.random.default_rng(4))
 
     def epoch(receiver, t, **kw):
@@ -75,12 +78,12 @@ def test_rmc_gives_the_antennas_doppler_velocity_with_its_noise_and_freezes_with
 
     fixes = [epoch(gnss, k / 10, velocity=velocity) for k in range(400)]
     speeds = np.array([f.speed for f in fixes if f.speed is not None])
-    courses = np.array([course_deg_to_yaw(f.course) for f in fixes if f.course is not None])
+    courses = np.array([grid_yaw(f.course) for f in fixes if f.course is not None])
     assert len(speeds) > 300 and abs(speeds.mean() - 10.0) < 0.02
     sigma = GnssConfig().velocity_sigma * gnss.hdop / GnssConfig().hdop_nominal  # per axis
     assert np.std(courses) == pytest.approx(sigma / 10.0, rel=0.3) and abs(courses.mean() - math.atan2(8, 6)) < 0.005
     plain = SimulatedGnss(GnssConfig(), np.random.default_rng(3), 52)  # no velocity given: the body's yaw, exactly
-    assert course_deg_to_yaw(epoch(plain, 0.0).course) == pytest.approx(0.3, abs=1e-3)
+    assert grid_yaw(epoch(plain, 0.0).course) == pytest.approx(0.3, abs=1e-3)
     zone = GnssZone(start=0.0, end=1.0, quality=1, hdop=5.0, drift=0.0, freeze=True)
     frozen = {tuple(gnss.measure(k / 10, X0, Y0, 10.0 + k, 0.3, zone, velocity=(6.0 + k, 8.0))[1].split(",")[7:9])
               for k in range(20)}
