@@ -15,10 +15,10 @@ from typing import NamedTuple
 import numpy as np
 
 from hybridtrack.errors import ObservationError
-from hybridtrack.geo import fix_to_utm
+from hybridtrack.geo import course_to_grid_yaw, fix_to_utm, meridian_convergence
 from hybridtrack.trackers.base import MAX_SPEED, Observation
 from hybridtrack.trackers.heading import RTK_FIXED, HeadingBias, HeadingParams, YawModel, rear_slip
-from hybridtrack.units import G, course_deg_to_yaw, wrap_angle
+from hybridtrack.units import G, wrap_angle
 from hybridtrack.vehicle.params import VehicleParams
 
 N_WAYPOINTS = 30  # the paper's global path: 30 map points, 1 m apart
@@ -543,12 +543,15 @@ class DeadReckoning:
         the antenna's velocity direction from the Doppler shifts, which needs no carrier-phase fix:
         the rear axle's course turned by the antenna's lever times the yaw rate, all as they were at
         the fix's measurement time (the last ``doppler_max_age`` of cycles are kept: a delayed
-        sentence is compared with the yaw of its time). Its error is the velocity's,
-        ``doppler_sigma`` times HDOP over nominal, over the speed, the slip model's, and the bias's
-        walk over the fix's age. Not used: below ``doppler_min_speed``, older than
-        ``doppler_max_age``, from a frozen output (the position of the fix before, to the digit), or
-        with a speed that disagrees with the wheels' then; an outlier (``doppler_gate``) is refused,
-        but ``doppler_step_after`` of one sign in a row are a bias step, learned afresh."""
+        sentence is compared with the yaw of its time). The course is from true north (NMEA): it is
+        turned into the map's grid once, here, with the meridian convergence gamma at the fix's
+        latitude and longitude in the map's zone, ``yaw = 90 deg - course + gamma``
+        (``geo.course_to_grid_yaw``). Its error is the velocity's, ``doppler_sigma`` times HDOP over
+        nominal, over the speed, the slip model's, and the bias's walk over the fix's age. Not used:
+        below ``doppler_min_speed``, older than ``doppler_max_age``, from a frozen output (the
+        position of the fix before, to the digit), or with a speed that disagrees with the wheels'
+        then; an outlier (``doppler_gate``) is refused, but ``doppler_step_after`` of one sign in a
+        row are a bias step, learned afresh."""
         g, p, imu, recent = obs.gnss, self.p, obs.imu, self._recent
         recent.append((imu.stamp, imu.yaw, imu.yaw_rate, slip, self._rear_speed(obs), obs.speed))
         while recent[0][0] < imu.stamp - p.doppler_max_age - 0.2:
@@ -567,7 +570,8 @@ class DeadReckoning:
         self._doppler_stamp = g.stamp
         lateral = -v * math.sin(slip_then) + yaw_rate * self.lever_x  # the antenna's velocity across the body
         predicted = yaw + yaw_rate * (g.stamp - stamp) - self.z[2] + math.atan2(lateral, v * math.cos(slip_then))
-        innovation = wrap_angle(course_deg_to_yaw(g.course) - predicted)
+        measured = course_to_grid_yaw(g.course, meridian_convergence(g.lat, g.lon, self.utm_zone))
+        innovation = wrap_angle(measured - predicted)
         r = ((p.doppler_sigma * max(g.hdop, p.nominal_hdop) / p.nominal_hdop / g.speed) ** 2
              + (p.slip_error * slip_then) ** 2 + p.course_walk**2 * age)
         if innovation * innovation > p.doppler_gate**2 * (self.P[2][2] + r):
