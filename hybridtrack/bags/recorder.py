@@ -1,5 +1,17 @@
 """Every message of one simulated drive, into a ROS 2 bag (MCAP storage) or live to Foxglove: a tap on
-the Simulator with sinks (docs/recording.md)."""
+the Simulator with sinks (docs/recording.md).
+
+North (SPEC section 13). A message in a geographic frame follows its standard; one in the map frame
+follows the map. ``/imu/data`` (``sensor_msgs/Imu``) carries its orientation in ENU per REP 103:
+a yaw from TRUE east, ``yaw_true = yaw_grid - gamma`` with gamma the meridian convergence at the
+vehicle's position in the scenario's UTM zone (``sensors.gnss.ConvergenceGrid``; -0.32 deg at the
+DGIST campus, so a car heading grid east is recorded at +0.32 deg). ``/imu/rpy``
+(``geometry_msgs/Vector3Stamped``, our own topic) carries the IMU's yaw in the map's grid exactly
+as the simulator delivered it: replay of a simulator bag reads it and stays bit for bit (a
+quaternion does not round-trip a float, nor would a convergence turned back). The NMEA sentences
+are the receiver's (its RMC course already from true north), the NavSatFix carries no heading, and
+the truth pose, tf and paths are in the map frame (grid).
+"""
 
 from __future__ import annotations
 
@@ -36,8 +48,11 @@ from hybridtrack.bags.messages import (
 )
 from hybridtrack.bags.png import encode_png, encode_slots, png_bound
 from hybridtrack.errors import HybridtrackError
+from hybridtrack.geo import grid_to_true_yaw
 from hybridtrack.maps.geometry import SAMPLE_SPACING
 from hybridtrack.sensors.camera import CameraModel
+from hybridtrack.sensors.gnss import ConvergenceGrid
+from hybridtrack.vehicle.models import Idx
 
 JPEG = [cv2.IMWRITE_JPEG_QUALITY, 92]  # a camera image (perception enet): lossy, as camera drivers send it
 POSE_EVERY = 0.05  # [s] truth and tf: 20 Hz
@@ -347,6 +362,7 @@ class MessageRecorder:
                 sink.add(topic, kind)
         self.sim = sim
         self.origin = (float(sim.hdmap.route.x[0]), float(sim.hdmap.route.y[0]))  # the map frame's (0, 0) in UTM
+        self.convergence = ConvergenceGrid(sim.scenario.utm_zone)  # grid -> true east for the ENU orientation
         self.camera = CameraModel.from_vehicle(sim.vehicle)
         self._optical = _quaternion(self.camera.R.T)  # the camera's axes in base_link: x right, y down, z ahead
         self.frames: deque = deque()  # (arrival, exposure, topic, format, encoded image or slot, is slot), in order
@@ -386,7 +402,12 @@ class MessageRecorder:
             self.frames.append((arrival, frame.stamp, self.topics.labels, "png", row, True))
 
     def imu(self, t: float, sample) -> None:
-        self._send(self.topics.imu, t, imu_yaw(sample.stamp, BASE_FRAME, sample.yaw, sample.yaw_rate))
+        """``/imu/data`` in ENU (its yaw from true east: the sample's grid yaw less the convergence at the
+        vehicle, its centre of gravity at delivery; gamma moves 1e-7 rad a metre, so which point of
+        the car, and the 5 ms of latency, change nothing), and ``/imu/rpy`` with the grid yaw."""
+        state = self.sim.state_vec
+        yaw_enu = grid_to_true_yaw(sample.yaw, self.convergence(state[Idx.x], state[Idx.y]))
+        self._send(self.topics.imu, t, imu_yaw(sample.stamp, BASE_FRAME, yaw_enu, sample.yaw_rate))
         self._send(self.topics.imu_rpy, t, stamped(sample.stamp, BASE_FRAME, 0.0, 0.0, sample.yaw))
 
     def nmea(self, t: float, line: str, fix) -> None:
