@@ -8,7 +8,9 @@ vehicle, no lane changes) and builds the HD map the simulator, the camera and th
 the joined centre line (kinks at lanelet joints smoothed, then resampled every
 ``SAMPLE_SPACING``), every line across the road from the lanelets that share bounds, with its
 marking from the line string's ``type``/``subtype``, tags, speed and the lane corridor.
-``export_osm`` writes a scenario the other way. ``docs/maps.md`` has the rules and their reasons.
+``export_osm`` writes a scenario the other way (``export_hdmap`` any HD map: a lane drawn along a
+recorded drive, ``maps/from_track.py``); ``LaneletMap.single_route`` finds the route of a map that
+has only one. ``docs/maps.md`` has the rules and their reasons.
 """
 
 from __future__ import annotations
@@ -35,6 +37,7 @@ KAPPA_RATE_CAP = 0.08  # [1/(m s)] v |dkappa/ds| at most: about half the rate a 
 MIN_CAP = 1.0  # [m/s] the caps never ask for less
 CAP_AHEAD = 10.0  # [m] the curve cap holds from this far before the curvature that sets it
 DENSIFY = 1.0  # [m] the joined centre line is resampled this often before it is smoothed and splined
+DENSIFY_SLACK = 1e-4  # [-] a segment up to this fraction longer than the step is not cut (_densify)
 SMOOTHING = 1.0  # [m^3] lambda of the penalised spline through a centre line the file does not give itself
 KINK_DEG = 1.0  # [deg] heading jump at a lanelet joint beyond what its neighbours turn: a kink
 KINK_HALF = 3.0  # [m] a kink is replaced by a cubic (Hermite) curve over this far on either side
@@ -113,6 +116,26 @@ class LaneletMap:
             raise MapError(f"map {self.source}: no route from lanelet {start} to lanelet {goal} "
                            "(without lane changes; is the goal behind the start, or in another lane?)")
         return list(path)
+
+    def single_route(self) -> tuple[int, int]:
+        """The map's one route (its first and last lanelet ids), where it has one: the lanelets a
+        vehicle may use form one chain, so exactly one of them has no predecessor and one no
+        successor (lane changes aside), and the route between them runs through all of them (a
+        map from ``maps from-track`` is such a chain). Else a MapError that lists where routes
+        may start and end, to choose ``--route FROM_ID:TO_ID`` from."""
+        rules, graph = self.rules, self.graph
+        usable = [ll for ll in self.lmap.laneletLayer if rules.canPass(ll)]
+        starts = sorted(ll.id for ll in usable if len(graph.previous(ll)) == 0)
+        ends = sorted(ll.id for ll in usable if len(graph.following(ll)) == 0)
+        if len(starts) == 1 and len(ends) == 1 and len(self.route(starts[0], ends[0])) == len(usable):
+            return starts[0], ends[0]
+
+        def listed(ids: list[int]) -> str:
+            return ", ".join(map(str, ids[:8])) + (f" and {len(ids) - 8} more" if len(ids) > 8 else "") or "none"
+
+        raise MapError(f"map {self.source} has more than one route ({len(usable)} lanelets a vehicle may use; "
+                       f"without a predecessor: {listed(starts)}; without a successor: {listed(ends)}): "
+                       "give --route FROM_ID:TO_ID")
 
 
 # --- loading ---
@@ -250,12 +273,17 @@ def _centre_line(m: LaneletMap, ll) -> np.ndarray:
 
 
 def _densify(points: np.ndarray, step: float) -> np.ndarray:
-    """Insert points on each segment so no segment is longer than ``step``; repeated points dropped."""
+    """Insert points on each segment so no segment is longer than ``step`` (by more than DENSIFY_SLACK
+    of it); repeated points dropped. The slack keeps a map's own vertices, written ``step`` apart,
+    as they are: their lat/lon round to about a micrometre, so half their segments come out a
+    micrometre longer, and a vertex put on such a chord's middle lies off the curve by its sagitta
+    (0.1 mm at 1 m on an 800 m radius), which the spline through the vertices turns into a
+    curvature ripple as large as the curvature."""
     keep = np.concatenate([[True], np.hypot(*np.diff(points, axis=0).T) > 1e-6])
     p = points[keep]
     out = [p[:1]]
     for a, b in zip(p[:-1], p[1:], strict=True):
-        k = max(int(math.ceil(math.hypot(*(b - a)) / step - 1e-9)), 1)
+        k = max(int(math.ceil(math.hypot(*(b - a)) / step - DENSIFY_SLACK)), 1)
         out.append(a + (b - a) * (np.arange(1, k + 1)[:, None] / k))
     return np.concatenate(out)
 
@@ -665,8 +693,14 @@ def _line_attributes(kind: str, marking: str) -> dict[str, str]:
 
 
 def export_osm(scenario, path: str | Path) -> tuple[int, int]:
-    """Write the scenario's HD map as a Lanelet2 OSM file; returns the ids of the route's first
-    and last lanelets (the route to ask for when loading it back).
+    """Write the scenario's HD map as a Lanelet2 OSM file (``export_hdmap``); returns the ids of
+    the route's first and last lanelets (the route to ask for when loading it back)."""
+    return export_hdmap(scenario.hdmap, f"scenario {scenario.name}", path)
+
+
+def export_hdmap(hd: HDMap, name: str, path: str | Path) -> tuple[int, int]:
+    """Write an HD map as a Lanelet2 OSM file; returns the ids of the route's first and last
+    lanelets (the route to ask for when loading it back). ``name`` says what the map is in errors.
 
     Every line across the road becomes a line string (cut where anything along the road changes,
     and at least every EXPORT_MAX_LANELET metres), every lane between two lines a lanelet (those
@@ -675,19 +709,19 @@ def export_osm(scenario, path: str | Path) -> tuple[int, int]:
     (``hybridtrack:tags``; ``turn_direction`` in an intersection), bank and corridor; a faint
     line is a dashed one with ``hybridtrack:marking=faint``. GNSS zones and the start are not map
     content: a scenario file with ``map:`` carries them. Lines at a constant offset from the route
-    (every scenario file's) are written exactly; a map's own lines are not re-exported.
+    (every scenario file's, and a lane drawn from a track: ``maps.from_track``) are written exactly;
+    a loaded map's own lines are not re-exported.
     """
     l2 = _lanelet2()
     from lanelet2.core import AttributeMap, Lanelet, LineString3d, Point3d, getId
     from lanelet2.io import Origin
     from lanelet2.projection import UtmProjector
 
-    hd = scenario.hdmap
     r = hd.route
     n = len(r.s)
     lat0, lon0 = utm_to_wgs84(float(r.x[0]), float(r.y[0]), hd.utm_zone)
     if utm_zone_of(lon0) != hd.utm_zone:
-        raise MapError(f"scenario {scenario.name}: its UTM zone {hd.utm_zone} is not the zone of its origin "
+        raise MapError(f"{name}: its UTM zone {hd.utm_zone} is not the zone of its origin "
                        f"({utm_zone_of(lon0)}); Lanelet2's projector would place it elsewhere")
     e0, n0 = wgs84_to_utm(lat0, lon0, hd.utm_zone)
     # per route sample: the lines across the road (offset, kind, marking code) and everything else that cuts
@@ -735,7 +769,7 @@ def export_osm(scenario, path: str | Path) -> tuple[int, int]:
         samples = [*range(a, b, step), b]
         lines, tags, _, bank, left, right = signature[a]
         if len({off for off, _, _ in lines}) != len(lines):
-            raise MapError(f"scenario {scenario.name}: two lines at one offset at s = {r.s[a]:.1f} m")
+            raise MapError(f"{name}: two lines at one offset at s = {r.s[a]:.1f} m")
         offsets = [off for off, _, _ in lines]
         ego = next((k for k in range(len(lines) - 1) if offsets[k] < 0.0 < offsets[k + 1]), None)
         strings = []
@@ -772,10 +806,10 @@ def export_osm(scenario, path: str | Path) -> tuple[int, int]:
                 last = ll.id
             lmap.add(ll)
     if first is None:
-        raise MapError(f"scenario {scenario.name}: no lane contains the route")
+        raise MapError(f"{name}: no lane contains the route")
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     l2.io.write(str(path), lmap, UtmProjector(Origin(lat0, lon0)))
     return first, last
 
 
-__all__ = ["A_LAT_CAP", "LaneletMap", "export_osm", "load_lanelet_map", "route_hdmap"]
+__all__ = ["A_LAT_CAP", "LaneletMap", "export_hdmap", "export_osm", "load_lanelet_map", "route_hdmap"]
