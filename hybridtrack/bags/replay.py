@@ -1,11 +1,27 @@
-"""Replay: the trackers and the observer open loop on a recorded drive (a ROS 2 bag), and the
-GNSS reliability timeline of a plain NMEA log (docs/recording.md).
+"""Replay: the trackers and the observer open loop on a recorded drive (a ROS 2 bag), ours or
+another stack's, and the GNSS reliability timeline of a plain NMEA log (docs/recording.md).
 
-A bag's messages are read in the order of their log times (sensors before the vehicle bus of the
-same instant, as the simulator delivers them); every wheel-speed message is a control instant at
-which each tracker due at its own rate computes its command from the latest fix, IMU sample and
-lane measurement. A bag that ``--record`` wrote from the simulator replays to the same commands
-as that run's shadow mode, bit for bit.
+Time (SPEC section 13). A message's log time is when it became available; its header stamp is
+when it was measured. Messages are taken in the order of their log times (sensors before the
+vehicle bus of the same instant, as the simulator delivers them), and every measurement carries
+its header stamp: a fix, an IMU sample, a camera frame, the driven steering. Every wheel-speed
+message is a control instant at its header stamp, at which each tracker due at its own rate
+computes its command from the latest fix, IMU sample and lane measurement, so a receiver's
+latency (a fix measured 0.2 s before it was logged) is carried forward by the trackers as in the
+simulator. A message whose stamp goes back behind its topic's previous one is counted ("out of
+order") and not used: it is not newer than what is held. A bag that ``--record`` wrote from the
+simulator replays to the same commands as that run's shadow mode, bit for bit (its times are
+rebuilt as tick x dt; its NMEA fixes keep the receiver's measurement time).
+
+What each input is and how a topic is found: ``bags/inputs.py``. A tracker whose inputs are
+missing is listed as not run, with what it lacks, and the others run; a tracker that needs the
+camera and also steers on GNSS (the observers) runs without one, with no lanes (Table 3's GPS
+rows). Only when no tracker can run is it a ``BagError``.
+
+Against the driven steering (a drive with a driver), each tracker's cycles with a command give
+its RMSE(steer), its mean (command - driven) and, on the same cycles, two baselines: zero
+steering, and the steering the map's curvature alone asks for, atan(L kappa) at the route point
+nearest the rear axle (``curvature_steer``).
 """
 
 from __future__ import annotations
@@ -19,24 +35,40 @@ from pathlib import Path
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from hybridtrack.bags.inputs import (
+    KEYS,
+    RUN,
+    BagError,
+    Inputs,
+    driven_steer,
+    enu_yaw,
+    find_inputs,
+    gyro_only,
+    imu_orientation,
+    navsat_fix,
+    stamp_ns,
+    wheel_speed,
+)
 from hybridtrack.bags.messages import TOPICS, Topics, seconds
 from hybridtrack.bags.png import decode_png
 from hybridtrack.errors import HybridtrackError
-from hybridtrack.geo import fix_to_utm
+from hybridtrack.geo import fix_to_utm, meridian_convergence, meridian_convergence_utm, true_to_grid_yaw
 from hybridtrack.sensors.gnss import sim_time_of
 from hybridtrack.sensors.imu import ImuSample
 from hybridtrack.sensors.nmea import NmeaReader
 from hybridtrack.trackers.base import Observation, SteeringCommand
 from hybridtrack.vehicle.params import IONIQ_ELECTRIC_2020, VehicleParams
 
+__all__ = ["KEYS", "BagError", "ReplayResult", "TrackerTrace", "replay", "scenario_of"]
+
 DECODE_AHEAD = 6  # camera frames decoded ahead of their use
 DECODERS = 2  # threads decoding them (the decoding is as long as the rest of a replay)
 JUMP = 0.5  # [s] a gap between vehicle-bus messages longer than this is counted as a jump in time
 SENSOR, BUS, DRIVEN = 0, 1, 2  # the order of messages with the same log time
-
-
-class BagError(HybridtrackError):
-    """A bag that cannot be read, or lacks what a tracker needs (names the topics it has)."""
+BASELINE_FIX_AGE = 1.0  # [s] an older fix places the car nowhere for the curvature baseline
+BASELINE_OFF_MAP = 10.0  # [m] a rear axle this far from the route is not on the map: no curvature baseline
+NO_DRIVEN = ("the bag has no driven steering (hybridtrack_msgs/msg/SteeringCommand or Autoware's SteeringReport, "
+             "--topic steering=NAME)")
 
 
 @dataclass
@@ -55,33 +87,89 @@ class ReplayResult:
     scenario: str | None
     topics: list[str]
     ticks: int
-    traces: dict[str, TrackerTrace]
+    traces: dict[str, TrackerTrace]  # the trackers that ran
     driven: tuple[np.ndarray, np.ndarray]  # (t, steer) of the recorded steering, when the bag has it
     switches: dict[str, list]
     counts: dict[str, int]  # what was skipped or out of order, by kind
     errors: dict[str, str] = field(default_factory=dict)  # a tracker that raised: its error
+    not_run: dict[str, str] = field(default_factory=dict)  # a tracker not run: what it lacks
+    notes: dict[str, str] = field(default_factory=dict)  # a tracker run without an input it can do without
+    inputs: dict[str, str] = field(default_factory=dict)  # key -> the topic read, and how it was found
+    tick_t: np.ndarray = field(default_factory=lambda: np.zeros(0))  # [s] the control instants
+    curvature_steer: np.ndarray = field(default_factory=lambda: np.zeros(0))  # [rad] the map's, per instant (nan)
+    curvature_missing: str | None = None  # why there is no curvature baseline at all
+    time_origin_ns: int = 0  # [ns] the ROS time of replay's t = 0 (0 for a simulator bag: its own clock)
 
-    def rmse_steer_deg(self, name: str) -> float | None:
-        """RMSE(steer) [deg] of a tracker's commands against the driven steering at the same instants."""
+    def _cycles(self, name: str):
+        """A tracker's cycles with a command and a driven steering before them: (commands,
+        driven, index of the control instant) or None."""
         t_d, s_d = self.driven
-        tr = self.traces[name]
-        if not len(t_d) or not tr.t:
+        tr = self.traces.get(name)
+        if tr is None or not len(t_d) or not tr.t:
             return None
-        k = np.searchsorted(t_d, np.asarray(tr.t) + 1e-9, side="right") - 1
-        steer = np.asarray(tr.steer)
+        t = np.asarray(tr.t)
+        k = np.searchsorted(t_d, t + 1e-9, side="right") - 1
+        steer = np.asarray(tr.steer, dtype=float)
         ok = (k >= 0) & np.isfinite(steer)
         if not ok.any():
             return None
-        return float(np.degrees(np.sqrt(np.mean((steer[ok] - s_d[k[ok]]) ** 2))))
+        tick = np.minimum(np.searchsorted(self.tick_t, t[ok] - 1e-9), max(len(self.tick_t) - 1, 0))
+        return steer[ok], s_d[k[ok]], tick
+
+    def rmse_steer_deg(self, name: str) -> float | None:
+        """RMSE(steer) [deg] of a tracker's commands against the driven steering at the same instants."""
+        cycles = self._cycles(name)
+        if cycles is None:
+            return None
+        steer, driven, _ = cycles
+        return float(np.degrees(np.sqrt(np.mean((steer - driven) ** 2))))
+
+    def comparison(self, name: str) -> dict | None:
+        """Against the driven steering, on the tracker's cycles with a command: their number, its
+        RMSE(steer) and mean (command - driven) [deg], and the same for zero steering and for the
+        map's curvature steering on those cycles (the curvature's on those where the car is on
+        the map, counted)."""
+        cycles = self._cycles(name)
+        if cycles is None:
+            return None
+        steer, driven, tick = cycles
+        curv = self.curvature_steer[tick] if len(self.curvature_steer) else np.full(len(steer), math.nan)
+        on_map = np.isfinite(curv)
+        return {"cycles": int(len(steer)), **_errors(steer, driven),
+                "baselines": {"zero": _errors(np.zeros(len(steer)), driven),
+                              "curvature": {"cycles": int(on_map.sum()), **_errors(curv[on_map], driven[on_map])}}}
+
+    @property
+    def driven_missing(self) -> str | None:
+        """Why there is nothing to compare with (no driven steering in the bag), None where there is."""
+        return None if len(self.driven[0]) else NO_DRIVEN
+
+    def empty_because(self, name: str) -> str | None:
+        """Why a tracker's comparison with the driven steering is empty (None: it is not)."""
+        if name in self.not_run:
+            return f"not run: {self.not_run[name]}"
+        if not len(self.driven[0]):
+            return NO_DRIVEN
+        if self._cycles(name) is None:
+            return "no command on a cycle with a driven steering"
+        return None
 
     def as_dict(self) -> dict:
         out = {"bag": self.bag, "scenario": self.scenario, "ticks": self.ticks, "topics_found": self.topics,
-               "counts": self.counts, "errors": self.errors, "trackers": {}}
+               "inputs": self.inputs, "counts": self.counts, "errors": self.errors, "not_run": self.not_run,
+               "notes": self.notes, "driven_steering": bool(len(self.driven[0])),
+               "curvature_baseline_missing": self.curvature_missing, "time_origin_ns": self.time_origin_ns,
+               "trackers": {}}
         for name, tr in self.traces.items():
             steer = np.asarray(tr.steer, dtype=float)
+            cmp = self.comparison(name) or {}
             out["trackers"][name] = {
                 "commands": int(np.isfinite(steer).sum()), "no_command": int((~np.isfinite(steer)).sum()),
-                "rmse_steer_vs_driven_deg": self.rmse_steer_deg(name),
+                "command_share": float(np.isfinite(steer).mean()) if len(steer) else None,
+                "rmse_steer_vs_driven_deg": cmp.get("rmse_steer_vs_driven_deg"),
+                "mean_command_minus_driven_deg": cmp.get("mean_command_minus_driven_deg"),
+                "compared_cycles": cmp.get("cycles", 0), "baselines": cmp.get("baselines"),
+                "empty_because": self.empty_because(name),
                 "t": [round(v, 4) for v in tr.t],
                 "steer_deg": [None if not math.isfinite(v) else round(math.degrees(v), 5) for v in tr.steer],
                 "source": tr.source, "switches": self.switches.get(name, [])}
@@ -113,10 +201,13 @@ class ReplayResult:
             sink.close()
 
 
-EXPECTED = {"nmea": "nmea_msgs/msg/Sentence", "fix": "sensor_msgs/msg/NavSatFix", "imu": "sensor_msgs/msg/Imu",
-            "imu_rpy": "geometry_msgs/msg/Vector3Stamped", "labels": "sensor_msgs/msg/CompressedImage",
-            "image": "sensor_msgs/msg/CompressedImage", "wheel": "geometry_msgs/msg/TwistStamped",
-            "steering": "hybridtrack_msgs/msg/SteeringCommand", "run": "std_msgs/msg/String"}
+def _errors(steer: np.ndarray, driven: np.ndarray) -> dict:
+    """RMSE and mean of (steer - driven) [deg] (None over no cycle)."""
+    if not len(steer):
+        return {"rmse_steer_vs_driven_deg": None, "mean_command_minus_driven_deg": None}
+    d = steer - driven
+    return {"rmse_steer_vs_driven_deg": float(np.degrees(np.sqrt(np.mean(d**2)))),
+            "mean_command_minus_driven_deg": float(np.degrees(np.mean(d)))}
 
 
 def _reader(path: Path):
@@ -140,7 +231,7 @@ def _open(path: Path, topics: Topics):
         reader.open()
         types = {c.topic: c.msgtype for c in reader.connections}
         meta = {}
-        runs = [c for c in reader.connections if c.topic == topics.run and c.msgtype == EXPECTED["run"]]
+        runs = [c for c in reader.connections if c.topic == topics.run and c.msgtype == RUN]
         for conn, _, raw in reader.messages(connections=runs) if runs else ():  # (no list: every topic)
             meta = json.loads(reader.deserialize(raw, conn.msgtype).data)
             break
@@ -157,31 +248,20 @@ def _open(path: Path, topics: Topics):
     return reader, types, meta
 
 
-def _read(path: Path, reader, topics: Topics, wanted: set[str]) -> list:
+def _read(path: Path, reader, inputs: Inputs, keys: list[str]) -> list:
+    """(log time [ns], rank, sequence, key, message type, message) of the keys' topics, in log order."""
     events = []
+    key_of = {inputs.topics[k]: k for k in keys if k in inputs.topics}
     try:
-        conns = [c for c in reader.connections if c.topic in wanted]
-        rank = {topics.wheel: BUS, topics.steering: DRIVEN}
+        conns = [c for c in reader.connections if c.topic in key_of]
+        rank = {"wheel": BUS, "steering": DRIVEN}
         for seq, (conn, ts, raw) in enumerate(reader.messages(connections=conns)):
-            events.append((ts, rank.get(conn.topic, SENSOR), seq, conn.topic, reader.deserialize(raw, conn.msgtype)))
+            key = key_of[conn.topic]
+            events.append((ts, rank.get(key, SENSOR), seq, key, conn.msgtype, reader.deserialize(raw, conn.msgtype)))
     except Exception as exc:  # noqa: BLE001
         raise BagError(f"bag {path}: cannot be read ({type(exc).__name__}: {exc})") from exc
     events.sort(key=lambda e: (e[0], e[1], e[2]))
     return events
-
-
-def _navsat_fix(msg, t: float, zone: int):
-    """A NavSatFix as our GnssFix: status GBAS (RTK) as fix quality 4, SBAS 2, a fix 1, none 0; HDOP
-    from the horizontal variance as sigma = 1.5 m x HDOP (the recorder's convention), 99.9 unknown."""
-    from hybridtrack.sensors.nmea import GnssFix
-
-    quality = {-1: 0, 0: 1, 1: 2, 2: 4}.get(int(msg.status.status), 0)
-    var = float(msg.position_covariance[0]) if msg.position_covariance_type > 0 else -1.0
-    hdop = math.sqrt(var) / 1.5 if var > 0.0 else 99.9
-    ok = quality > 0 and math.isfinite(msg.latitude) and math.isfinite(msg.longitude)
-    fix = GnssFix(time_of_day=t % 86400.0, lat=msg.latitude if ok else None, lon=msg.longitude if ok else None,
-                  quality=quality, hdop=hdop, satellites=0, stamp=t)
-    return replace(fix, utm=fix_to_utm(fix, zone)) if ok else fix
 
 
 def scenario_of(meta: dict):
@@ -200,22 +280,23 @@ def scenario_of(meta: dict):
 
 
 def replay(bag: str | Path, trackers: list[str] | None = None, scenario=None, perception: str = "oracle",
-           topics: Topics = TOPICS, vehicle: VehicleParams = IONIQ_ELECTRIC_2020) -> ReplayResult:
+           topics: Topics = TOPICS, vehicle: VehicleParams = IONIQ_ELECTRIC_2020,
+           choose: dict[str, str] | None = None) -> ReplayResult:
     """Run ``trackers`` (default: the recorded run's driver and shadows) open loop on the bag.
 
     ``scenario``: the map the GPS trackers follow (a Scenario, a name or a file); default: the one
-    the bag says it was recorded on. Under one BLAS thread, as bench and campaign drive
+    the bag says it was recorded on. ``topics``: the names tried first for each input (ours by
+    default); ``choose``: key -> topic, the ``--topic`` choices among several topics of a type
+    (bags/inputs.py). Under one BLAS thread, as bench and campaign drive
     (scale.executor.run_task): the trackers' matrices are tiny.
     """
     with threadpool_limits(limits=1):
-        return _replay(bag, trackers, scenario, perception, topics, vehicle)
+        return _replay(bag, trackers, scenario, perception, topics, vehicle, dict(choose or {}))
 
 
 def _replay(bag: str | Path, trackers: list[str] | None, scenario, perception: str, topics: Topics,
-            vehicle: VehicleParams) -> ReplayResult:
+            vehicle: VehicleParams, choose: dict[str, str]) -> ReplayResult:
     from hybridtrack.maps.scenario import Scenario, load_scenario
-    from hybridtrack.sim.perception import make_frame_pipeline
-    from hybridtrack.sim.simulator import safe_command
     from hybridtrack.trackers.registry import make_tracker, resolve
 
     path = Path(bag)
@@ -234,168 +315,334 @@ def _replay(bag: str | Path, trackers: list[str] | None, scenario, perception: s
             resolve(n)
         hdmap = scenario.hdmap if scenario is not None else None
         built = {n: make_tracker(n, vehicle, hdmap) for n in names}
+        simulated = meta.get("recorder") == "hybridtrack sim"
         needs = set().union(*(t.needs for t in built.values()))
-        found = sorted(types)
-        gnss_key = "nmea" if topics.nmea in types or topics.fix not in types else "fix"  # NMEA, else NavSatFix
-        camera_key = "image" if perception == "enet" else "labels"  # camera images through ENet-SAD, or labels
-        keys = ["wheel", "steering"] + ([gnss_key] if "gnss" in needs else []) + (["imu", "imu_rpy"] if "imu" in needs
-                                                                                   else []) \
-            + ([camera_key] if "camera" in needs else [])
-        by_topic: dict[str, str] = {}
-        for key in keys:
-            topic = getattr(topics, key)
-            if topic in by_topic:
-                raise BagError(f"topics {by_topic[topic]} and {key} are both {topic}")
-            by_topic[topic] = key
-            if topic in types and types[topic] != EXPECTED[key]:
-                raise BagError(f"bag {path}: {topic} ({key}) is {types[topic]}, not {EXPECTED[key]}")
-        required = {getattr(topics, k) for k in keys if k not in ("steering", "imu_rpy")}
-        missing = sorted(required - set(types))
-        if missing:
-            raise BagError(f"bag {path} lacks {', '.join(missing)} (needed by {', '.join(names)}); "
-                           f"its topics: {', '.join(found)}")
-        events = _read(path, reader, topics, set(by_topic))
+        # the GNSS fix is read for the curvature baseline too, where no tracker needs it
+        inputs = find_inputs(path, types, topics, choose, perception, ours=simulated,
+                             roles={"wheel", "steering", "gnss", *needs}, optional=frozenset({"gnss"} - needs))
+        if "wheel" not in inputs.topics:
+            raise BagError(f"bag {path} lacks {inputs.describe('wheel', topics)}: no control instants; "
+                           f"its topics: {', '.join(sorted(types))}")
+        keys = ["wheel", "steering", *([inputs.gnss] if inputs.gnss else []),
+                *(["imu", "imu_rpy"] if "imu" in needs else []), *([inputs.camera] if "camera" in needs else [])]
+        events = _read(path, reader, inputs, keys)
     finally:
         reader.close()
-    camera = getattr(topics, camera_key)
+    has_rpy = "imu_rpy" in inputs.topics and "imu" in keys
+    imu_problem = None
+    if "imu" in inputs.topics and "imu" in keys and not has_rpy:
+        imu_problem = imu_orientation(path, inputs.topics["imu"], [e[5] for e in events if e[3] == "imu"])
+    run, not_run, notes = _who_runs(built, inputs, imu_problem, topics)
+    if not run:
+        raise BagError(_nothing_runs(path, built, inputs, imu_problem, topics, types))
+    drive = _Drive(run, inputs, scenario, vehicle, perception, meta, has_rpy, events)
+    drive.run(events)
+    run_needs = set().union(*(t.needs for t in run.values()))
+    used = {inputs.topics[k] for k in keys if k in inputs.topics and k not in ("steering", "imu_rpy")
+            and (k == "wheel" or _role(k) in run_needs)}
+    for topic in sorted(used - {inputs.topics[e[3]] for e in events}):
+        drive.counts[f"no messages on {topic}"] = 1
+    if drive.ticks == 0:
+        raise BagError(f"bag {path}: no {inputs.topics['wheel']} messages with a stamp, so no control instants")
+    drive.counts["nmea rejected"] = drive.reader.rejected
+    return ReplayResult(
+        bag=str(path), meta=meta, scenario=scenario.name if scenario is not None else None, topics=sorted(types),
+        ticks=drive.ticks, traces=drive.traces, driven=(np.asarray(drive.driven_t), np.asarray(drive.driven_s)),
+        switches={n: [sw for sw in getattr(t, "switches", []) if sw["from"] is not None]
+                  for n, t in run.items() if hasattr(t, "switches")},
+        counts=drive.counts, errors=drive.errors, not_run=not_run, notes=notes,
+        inputs={k: f"{inputs.topics[k]} ({inputs.found_by[k]})" for k in keys if k in inputs.topics},
+        tick_t=np.asarray(drive.tick_t), curvature_steer=np.asarray(drive.curvature),
+        curvature_missing=None if hdmap is not None else "no map (--scenario or --map)",
+        time_origin_ns=drive.origin_ns)
 
-    simulated = meta.get("recorder") == "hybridtrack sim"
-    dt = float(meta.get("dt", 0.0)) if simulated else 0.0
-    zone = scenario.utm_zone if scenario is not None else int(meta.get("utm_zone", 52))
 
-    def clock(t: float) -> float:  # the simulator's times are tick * dt: rebuilt exactly from the nanoseconds
-        return round(t / dt) * dt if dt > 0.0 else t
+def _role(key: str) -> str:
+    return {"nmea": "gnss", "fix": "gnss", "imu": "imu", "imu_rpy": "imu", "labels": "camera", "image": "camera"}.get(
+        key, key)
 
-    pipeline = make_frame_pipeline(vehicle, perception) if camera in by_topic else None
-    for trk in built.values():
-        trk.reset(0.0)
-    reader = NmeaReader()
-    latest_fix = latest_imu = latest_lanes = None
-    yaw_rates: dict[int, float] = {}
-    has_rpy = topics.imu_rpy in by_topic and topics.imu_rpy in types
-    traces = {n: TrackerTrace() for n in names}
-    next_due = dict.fromkeys(names, -math.inf)
-    driven_t, driven_s = [], []
-    driven = 0.0
-    counts = {"camera images undecodable": 0, "nmea rejected": 0, "time jumps": 0, "out of order": 0,
-              "non-finite values": 0}
-    last_stamp: dict[str, int] = {}
-    last_bus = None
-    errors: dict[str, str] = {}
-    ticks = 0
-    import cv2
 
-    from hybridtrack.sensors.camera import LaneFrame
+def _lacks(trk, inputs: Inputs, imu_problem: str | None) -> list[str]:
+    """The roles a tracker needs that the bag cannot give (a gyro-only IMU gives no yaw)."""
+    out = []
+    for need in sorted(trk.needs):
+        if need == "gnss" and inputs.gnss is None:
+            out.append("gnss")
+        elif need == "imu" and ("imu" not in inputs.topics or imu_problem):
+            out.append("imu")
+        elif need == "camera" and inputs.camera not in inputs.topics and "gnss" not in trk.needs:
+            out.append("camera")
+        elif need not in ("gnss", "imu", "camera"):
+            out.append(need)
+    return out
 
-    # our recorder's label images decode in 0.1 ms (png.py); any other image is decoded one thread ahead
-    # of its use (cv2 releases the GIL, and needs 1-2 ms a frame), a few at a time
-    images = [k for k, e in enumerate(events) if e[3] == camera]
-    pool, decoded, ahead = ThreadPoolExecutor(DECODERS), {}, 0
 
-    def decode(k: int):
-        data = bytes(events[k][4].data)
-        if perception != "enet" and (img := decode_png(data)) is not None:
+def _what(role: str, inputs: Inputs, imu_problem: str | None, topics: Topics) -> str:
+    if role == "imu" and "imu" in inputs.topics and imu_problem:
+        return f"an IMU yaw ({imu_problem})"
+    if role == "truth":
+        return "the true state (a recorded drive does not have it)"
+    if role in ("gnss", "imu", "camera"):
+        return inputs.describe(role, topics)
+    return f"{role!r} (replay reads no such input)"
+
+
+def _who_runs(built: dict, inputs: Inputs, imu_problem: str | None, topics: Topics) -> tuple[dict, dict, dict]:
+    """The trackers that run, those that do not (with what they lack) and notes on the ones that
+    run without a camera (the observers, with no lanes)."""
+    run, not_run, notes = {}, {}, {}
+    for name, trk in built.items():
+        lacking = _lacks(trk, inputs, imu_problem)
+        if lacking:
+            not_run[name] = "lacks " + "; ".join(_what(r, inputs, imu_problem, topics) for r in lacking)
+        else:
+            run[name] = trk
+            if "camera" in trk.needs and inputs.camera not in inputs.topics:
+                notes[name] = "no camera: runs with no lanes (Table 3's GPS rows)"
+    return run, not_run, notes
+
+
+def _nothing_runs(path: Path, built: dict, inputs: Inputs, imu_problem: str | None, topics: Topics,
+                  types: dict) -> str:
+    """The error of a bag on which no tracker can run: each missing input and who needs it."""
+    by_role: dict[str, list[str]] = {}
+    for name, trk in built.items():
+        for role in _lacks(trk, inputs, imu_problem):
+            by_role.setdefault(role, []).append(name)
+    what = ", ".join(f"{_what(r, inputs, imu_problem, topics)} (needed by {', '.join(n)})" for r, n in by_role.items())
+    return f"bag {path} lacks {what}; its topics: {', '.join(sorted(types))}"
+
+
+class _Drive:
+    """The replay's loop: the latest measurement of each input, and at each control instant the
+    trackers due, the curvature baseline, the driven steering held."""
+
+    def __init__(self, run: dict, inputs: Inputs, scenario, vehicle: VehicleParams, perception: str, meta: dict,
+                 has_rpy: bool, events: list):
+        from hybridtrack.sim.perception import make_frame_pipeline
+
+        self.run_trackers, self.inputs, self.vehicle, self.perception = run, inputs, vehicle, perception
+        self.simulated = meta.get("recorder") == "hybridtrack sim"
+        self.dt = float(meta.get("dt", 0.0)) if self.simulated else 0.0
+        self.origin_ns = 0 if self.simulated or not events else events[0][0] // 1_000_000_000 * 1_000_000_000
+        self.hdmap = scenario.hdmap if scenario is not None else None
+        self.zone = scenario.utm_zone if scenario is not None else int(meta.get("utm_zone", 52))
+        wants_camera = any("camera" in t.needs for t in run.values())
+        self.camera = inputs.camera if wants_camera and inputs.camera in inputs.topics else None
+        self.pipeline = make_frame_pipeline(vehicle, perception) if self.camera is not None else None
+        self.has_rpy = has_rpy
+        self.enu = "imu" in {e[3] for e in events} and not has_rpy  # ENU orientations, turned to the grid
+        self.gamma = None  # [rad] the meridian convergence they are turned with
+        if self.hdmap is not None and self.enu:
+            self.gamma = meridian_convergence_utm(float(self.hdmap.route.x[0]), float(self.hdmap.route.y[0]),
+                                                  self.zone)
+        for trk in run.values():
+            trk.reset(0.0)
+        self.reader = NmeaReader()
+        self.latest_fix = self.latest_imu = self.latest_lanes = None
+        self.yaw_rates: dict[int, float] = {}
+        self.traces = {n: TrackerTrace() for n in run}
+        self.next_due = dict.fromkeys(run, -math.inf)
+        self.driven_t, self.driven_s, self.driven = [], [], 0.0
+        self.tick_t, self.curvature = [], []
+        self.s_hint: float | None = None
+        self.counts = {"camera images undecodable": 0, "nmea rejected": 0, "time jumps": 0, "out of order": 0,
+                       "non-finite values": 0}
+        self.last_stamp: dict[str, int] = {}
+        self.last_bus = None
+        self.errors: dict[str, str] = {}
+        self.ticks = 0
+        self.events = events
+        self.handlers = {"fix": self.on_fix, "nmea": self.on_nmea, "imu": self.on_imu, "imu_rpy": self.on_rpy,
+                         "labels": self.on_camera, "image": self.on_camera, "steering": self.on_steering,
+                         "wheel": self.on_wheel}
+
+    def time(self, stamp) -> float:
+        """[s] a builtin_interfaces/Time as replay's time: the simulator's tick x dt, rebuilt exactly from
+        the nanoseconds; another stack's from ``origin_ns`` (a whole second at its start: the times stay
+        exact to the nanosecond, where seconds since 1970 in a float would be 0.2 us apart)."""
+        if self.dt > 0.0:
+            return round(seconds(stamp) / self.dt) * self.dt
+        return (stamp.sec * 1_000_000_000 + stamp.nanosec - self.origin_ns) * 1e-9
+
+    def count(self, kind: str) -> None:
+        self.counts[kind] = self.counts.get(kind, 0) + 1
+
+    def run(self, events: list) -> None:
+        import cv2
+
+        # our recorder's label images decode in 0.1 ms (png.py); any other image is decoded one thread ahead
+        # of its use (cv2 releases the GIL, and needs 1-2 ms a frame), a few at a time
+        self.images = [k for k, e in enumerate(events) if e[3] == self.camera]
+        self.pool, self.decoded, self.ahead = ThreadPoolExecutor(DECODERS), {}, 0
+        self.cv2 = cv2
+        self.ours = (self.perception != "enet" and bool(self.images)
+                     and decode_png(bytes(events[self.images[0]][5].data)) is not None)
+        try:
+            for k, (_, _, _, key, kind, msg) in enumerate(events):
+                ns = stamp_ns(msg)
+                if ns is None:
+                    continue
+                if ns < self.last_stamp.get(key, -1):
+                    self.counts["out of order"] += 1  # not newer than what is held: not used
+                    continue
+                self.last_stamp[key] = ns
+                self.handlers[key](k, kind, msg, ns)
+        finally:
+            self.pool.shutdown()
+
+    # --- the inputs ---
+    def on_fix(self, k: int, kind: str, msg, ns: int) -> None:
+        st = msg.header.stamp
+        fix, problem = navsat_fix(msg, self.time(st), self.zone, time_of_day=st.sec % 86400 + st.nanosec * 1e-9)
+        if problem:
+            self.count(problem)
+        self._fix(fix)
+
+    def on_nmea(self, k: int, kind: str, msg, ns: int) -> None:
+        reader = self.reader
+        before = reader.rejected
+        fix = reader.feed(msg.sentence)
+        if reader.rejected > before:
+            self.latest_fix = None  # as the simulator's driver: no trusted fix until a good one arrives
+        if fix is not None:
+            utm = fix_to_utm(fix, self.zone) if fix.has_position else None
+            stamp = sim_time_of(fix) if self.simulated else self.time(msg.header.stamp)
+            self._fix(replace(fix, stamp=stamp, utm=utm))
+        self.latest_fix = reader.with_rmc(self.latest_fix)  # its epoch's RMC (the Doppler course), as the simulator
+
+    def _fix(self, fix) -> None:
+        self.latest_fix = fix
+        if self.enu and fix.has_position:
+            self.gamma = meridian_convergence(fix.lat, fix.lon, self.zone)
+
+    def on_imu(self, k: int, kind: str, msg, ns: int) -> None:
+        rate = float(msg.angular_velocity.z)
+        if self.has_rpy:  # our simulator's: the grid yaw comes on /imu/rpy with the same stamp
+            self.yaw_rates[ns] = rate
+            return
+        if gyro_only(msg):
+            self.count("imu samples without orientation")
+            return
+        yaw = enu_yaw(msg.orientation)
+        if yaw is None:
+            self.count("imu orientations not a unit quaternion")
+            return
+        if not math.isfinite(rate):
+            self.counts["non-finite values"] += 1
+            return
+        if self.gamma is None:
+            self.count("imu samples before a position (no meridian convergence)")
+            return
+        self.latest_imu = ImuSample(stamp=self.time(msg.header.stamp),
+                                    yaw=true_to_grid_yaw(yaw, self.gamma), yaw_rate=rate)
+
+    def on_rpy(self, k: int, kind: str, msg, ns: int) -> None:
+        rate = self.yaw_rates.pop(ns, None)
+        if rate is not None:
+            self.latest_imu = ImuSample(stamp=self.time(msg.header.stamp), yaw=msg.vector.z, yaw_rate=rate)
+
+    def on_camera(self, k: int, kind: str, msg, ns: int) -> None:
+        from hybridtrack.sensors.camera import LaneFrame
+
+        if self.ours:
+            pixels = self._decode(k)
+        else:
+            while self.ahead < len(self.images) and len(self.decoded) < DECODE_AHEAD:
+                self.decoded[self.images[self.ahead]] = self.pool.submit(self._decode, self.images[self.ahead])
+                self.ahead += 1
+            pixels = self.decoded.pop(k).result()
+        if pixels is None:
+            self.counts["camera images undecodable"] += 1
+            return
+        stamp = self.time(msg.header.stamp)
+        frame = (LaneFrame(stamp=stamp, labels=None, lines_visible=0, image=pixels) if self.perception == "enet"
+                 else LaneFrame(stamp=stamp, labels=pixels, lines_visible=0))
+        self.latest_lanes = self.pipeline(frame)
+
+    def _decode(self, k: int):
+        cv2, enet = self.cv2, self.perception == "enet"
+        data = bytes(self.events[k][5].data)
+        if not enet and (img := decode_png(data)) is not None:
             return img
         try:
-            img = cv2.imdecode(np.frombuffer(data, np.uint8),
-                               cv2.IMREAD_COLOR if perception == "enet" else cv2.IMREAD_UNCHANGED)
+            img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR if enet else cv2.IMREAD_UNCHANGED)
         except cv2.error:
             return None
-        shape_ok = img is not None and (img.ndim == 3 if perception == "enet" else img.ndim == 2)
+        shape_ok = img is not None and (img.ndim == 3 if enet else img.ndim == 2)
         return img if shape_ok else None  # a wrong kind of image is an undecodable one
 
-    ours = perception != "enet" and bool(images) and decode_png(bytes(events[images[0]][4].data)) is not None
+    def on_steering(self, k: int, kind: str, msg, ns: int) -> None:
+        steer = driven_steer(msg, kind)
+        if not math.isfinite(steer):
+            self.counts["non-finite values"] += 1
+            return
+        self.driven = steer
+        self.driven_t.append(self.time(_stamp(msg)))
+        self.driven_s.append(steer)
 
-    for k, (ts, _, _, topic, msg) in enumerate(events):
-        t = clock(ts * 1e-9)
-        stamp_ns = getattr(getattr(msg, "header", None), "stamp", None)
-        if stamp_ns is not None:
-            ns = stamp_ns.sec * 1_000_000_000 + stamp_ns.nanosec
-            if ns < last_stamp.get(topic, -1):
-                counts["out of order"] += 1  # counted; the message is still the latest one to arrive
-            last_stamp[topic] = ns
-        key = by_topic[topic]
-        if key == "fix":
-            latest_fix = _navsat_fix(msg, t, zone)
-        elif key == "nmea":
-            before = reader.rejected
-            fix = reader.feed(msg.sentence)
-            if reader.rejected > before:
-                latest_fix = None  # as the simulator's driver: no trusted fix until a good one arrives
-            if fix is not None:
-                utm = fix_to_utm(fix, zone) if fix.has_position else None
-                latest_fix = replace(fix, stamp=sim_time_of(fix) if simulated else t, utm=utm)
-            latest_fix = reader.with_rmc(latest_fix)  # its epoch's RMC (the Doppler course), as the simulator does
-        elif key == "imu":
-            if has_rpy:
-                yaw_rates[ns] = msg.angular_velocity.z
-            else:
-                q = msg.orientation
-                latest_imu = ImuSample(stamp=clock(seconds(msg.header.stamp)), yaw=2.0 * math.atan2(q.z, q.w),
-                                       yaw_rate=msg.angular_velocity.z)
-        elif key == "imu_rpy":
-            rate = yaw_rates.pop(ns, None)
-            if rate is not None:
-                latest_imu = ImuSample(stamp=clock(seconds(msg.header.stamp)), yaw=msg.vector.z, yaw_rate=rate)
-        elif key == camera_key:
-            if ours:
-                pixels = decode(k)
-            else:
-                while ahead < len(images) and len(decoded) < DECODE_AHEAD:
-                    decoded[images[ahead]] = pool.submit(decode, images[ahead])
-                    ahead += 1
-                pixels = decoded.pop(k).result()
-            if pixels is None:
-                counts["camera images undecodable"] += 1
+    # --- a control instant ---
+    def on_wheel(self, k: int, kind: str, msg, ns: int) -> None:
+        t = self.time(msg.header.stamp)
+        speed = wheel_speed(msg, kind)
+        self.ticks += 1
+        if not math.isfinite(speed):
+            self.counts["non-finite values"] += 1  # the trackers refuse it: no command this cycle
+        if self.last_bus is not None and t - self.last_bus > JUMP:
+            self.counts["time jumps"] += 1
+        self.last_bus = t
+        self.tick_t.append(t)
+        self.curvature.append(self.curvature_steer(t, speed))
+        obs = Observation(t=t, speed=speed, gnss=self.latest_fix, imu=self.latest_imu, lanes=self.latest_lanes,
+                          truth=None, last_steer=self.driven)
+        for name, trk in self.run_trackers.items():
+            if t + 1e-9 < self.next_due[name]:
                 continue
-            stamp = clock(seconds(msg.header.stamp))
-            frame = (LaneFrame(stamp=stamp, labels=None, lines_visible=0, image=pixels) if perception == "enet"
-                     else LaneFrame(stamp=stamp, labels=pixels, lines_visible=0))
-            latest_lanes = pipeline(frame)
-        elif key == "steering":
-            if not math.isfinite(msg.steer):
-                counts["non-finite values"] += 1
-                continue
-            driven = msg.steer
-            driven_t.append(t)
-            driven_s.append(driven)
-        elif key == "wheel":
-            ticks += 1
-            if not math.isfinite(msg.twist.linear.x):
-                counts["non-finite values"] += 1  # the trackers refuse it: no command this cycle
-            if last_bus is not None and t - last_bus > JUMP:
-                counts["time jumps"] += 1
-            last_bus = t
-            obs = Observation(t=t, speed=msg.twist.linear.x, gnss=latest_fix, imu=latest_imu, lanes=latest_lanes,
-                              truth=None, last_steer=driven)
-            for name, trk in built.items():
-                if t + 1e-9 < next_due[name]:
-                    continue
-                due = next_due[name]
-                next_due[name] = (t if due == -math.inf else due) + 1.0 / trk.rate_hz
-                try:
-                    cmd = safe_command(trk, obs)
-                except Exception as exc:  # noqa: BLE001 - a tracker's bug: its trace stops, the others go on
-                    errors.setdefault(name, f"{type(exc).__name__}: {exc}")
-                    cmd = SteeringCommand(None, source=name, reason="crashed")
-                tr = traces[name]
-                tr.t.append(t)
-                tr.steer.append(cmd.steer if cmd.ok else math.nan)
-                tr.source.append(cmd.source)
-                tr.reason.append(cmd.reason)
-                signals = getattr(trk, "signals", None)
-                if signals is not None:  # the observer's choice and its three signals, each cycle
-                    tr.choice.append((getattr(trk, "active", None) or "", *signals))
-    pool.shutdown()
-    seen = {e[3] for e in events}
-    for topic in sorted(required - seen):
-        counts[f"no messages on {topic}"] = 1
-    if ticks == 0:
-        raise BagError(f"bag {path}: no {topics.wheel} messages, so no control instants")
-    counts["nmea rejected"] = reader.rejected
-    return ReplayResult(bag=str(path), meta=meta, scenario=scenario.name if scenario is not None else None,
-                        topics=found, ticks=ticks, traces=traces,
-                        driven=(np.asarray(driven_t), np.asarray(driven_s)),
-                        switches={n: [sw for sw in getattr(t, "switches", []) if sw["from"] is not None]
-                                  for n, t in built.items() if hasattr(t, "switches")},
-                        counts=counts, errors=errors)
+            self._command(name, trk, obs, t)
+
+    def _command(self, name: str, trk, obs: Observation, t: float) -> None:
+        from hybridtrack.sim.simulator import safe_command
+
+        due = self.next_due[name]
+        self.next_due[name] = (t if due == -math.inf else due) + 1.0 / trk.rate_hz
+        try:
+            cmd = safe_command(trk, obs)
+        except Exception as exc:  # noqa: BLE001 - a tracker's bug: its trace stops, the others go on
+            self.errors.setdefault(name, f"{type(exc).__name__}: {exc}")
+            cmd = SteeringCommand(None, source=name, reason="crashed")
+        tr = self.traces[name]
+        tr.t.append(t)
+        tr.steer.append(cmd.steer if cmd.ok else math.nan)
+        tr.source.append(cmd.source)
+        tr.reason.append(cmd.reason)
+        signals = getattr(trk, "signals", None)
+        if signals is not None:  # the observer's choice and its three signals, each cycle
+            tr.choice.append((getattr(trk, "active", None) or "", *signals))
+
+    def curvature_steer(self, t: float, speed: float) -> float:
+        """[rad] the steering the map's curvature alone asks for now: atan(L kappa) at the route
+        point nearest the rear axle. The rear axle is the latest fix less the antenna's lever arm
+        (``vehicle.gnss_x`` along the IMU's yaw, the route's where there is no IMU sample), moved on
+        along the route by the wheel speed over the fix's age; nan without a map, without a fresh
+        fix with a position, or off the map."""
+        fix, hdmap = self.latest_fix, self.hdmap
+        if hdmap is None or fix is None or not fix.has_position or fix.stamp is None:
+            return math.nan
+        age = t - fix.stamp
+        if not (age <= BASELINE_FIX_AGE and math.isfinite(speed)):
+            return math.nan
+        ax, ay = fix_to_utm(fix, self.zone)
+        at = hdmap.project(ax, ay, self.s_hint)
+        yaw = self.latest_imu.yaw if self.latest_imu is not None else at.yaw
+        lever = self.vehicle.gnss_x
+        rear = hdmap.project(ax - lever * math.cos(yaw), ay - lever * math.sin(yaw), at.s)
+        self.s_hint = rear.s
+        if abs(rear.lateral) > BASELINE_OFF_MAP:
+            return math.nan
+        s = rear.s + max(speed, 0.0) * max(age, 0.0)
+        return math.atan(self.vehicle.wheelbase * float(hdmap.route.kappa[hdmap.index(s)]))
+
+
+def _stamp(msg):
+    """A message's header stamp, or a SteeringReport's bare stamp."""
+    return getattr(getattr(msg, "header", None), "stamp", None) or msg.stamp

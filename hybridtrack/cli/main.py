@@ -59,22 +59,30 @@ class Bar(Progress):
 
 def _map_scenario(scenario: str | None, map_file: Path | None, route: str | None, need: bool = True):
     """The scenario the options name: a name or file, or a route through a Lanelet2 map (its notes
-    printed); None when neither is given and ``need`` is False."""
+    printed; without --route, the map's one route where it has one: LaneletMap.single_route);
+    None when neither is given and ``need`` is False."""
     if map_file is None and route is None:
         if scenario is None and need:
-            raise HybridtrackError("give a scenario (a built-in name or a file), or --map FILE.osm --route "
-                                   "FROM_ID:TO_ID")
+            raise HybridtrackError("give a scenario (a built-in name or a file), or --map FILE.osm [--route "
+                                   "FROM_ID:TO_ID]")
         return scenario
     if scenario is not None:
-        raise HybridtrackError("give a scenario or --map with --route, not both")
-    if map_file is None or route is None:
-        raise HybridtrackError("--map FILE.osm and --route FROM_ID:TO_ID go together: give both")
+        raise HybridtrackError("give a scenario or --map (with --route), not both")
+    if map_file is None:
+        raise HybridtrackError("--route FROM_ID:TO_ID is a route through --map FILE.osm: give the map")
     from hybridtrack.maps.scenario import lanelet_scenario, parse_route
 
     def bad(problem: str):
         raise HybridtrackError(f"--route: {problem}")
 
-    sc = lanelet_scenario(map_file, *parse_route(route, bad))
+    if route is None:
+        from hybridtrack.maps.lanelet import load_lanelet_map
+
+        ids = load_lanelet_map(map_file).single_route()
+        err_console.print(f"map: its one route, {ids[0]}:{ids[1]}", style="dim", highlight=False)
+    else:
+        ids = parse_route(route, bad)
+    sc = lanelet_scenario(map_file, *ids)
     for note in sc.notes:
         err_console.print(f"map: {escape(note)}", style="dim", highlight=False)
     return sc
@@ -96,13 +104,42 @@ def scenarios() -> None:
         print(name)
 
 
+VehicleOption = Annotated[str | None, typer.Option(
+    "--vehicle", help="the car: a shipped vehicle's name (`hybridtrack vehicles`) or a vehicle file (YAML); default: "
+                      "the Ioniq")]
+
+
+def _vehicle(spec: str | None):
+    """The VehicleParams ``--vehicle`` names (None: the Ioniq)."""
+    from hybridtrack.vehicle.files import load_vehicle
+
+    return load_vehicle(spec)
+
+
+@app.command()
+def vehicles() -> None:
+    """List the shipped vehicles: name, file, wheelbase, steering ratio, camera."""
+    from rich.table import Table
+
+    from hybridtrack.vehicle.files import DEFAULT_VEHICLE, camera_summary, load_vehicle, shipped_vehicles
+
+    table = Table(title=f"shipped vehicles (--vehicle NAME or --vehicle FILE.yaml; default {DEFAULT_VEHICLE})")
+    for col in ("name", "file", "wheelbase \\[m]", "steering ratio", "camera"):
+        table.add_column(col)
+    for name, path in shipped_vehicles().items():
+        v = load_vehicle(name)
+        table.add_row(name, str(path), f"{v.wheelbase:.3g}", f"{v.steering_ratio:g}", camera_summary(v))
+    console.print(table)
+
+
 @app.command()
 def sim(
     scenario: Annotated[str | None, typer.Argument(
         help="built-in scenario name or path of a scenario file (or --map and --route)")] = None,
     map_file: Annotated[Path | None, typer.Option(
         "--map", help="a Lanelet2 map (OSM): drive a route through it")] = None,
-    route: Annotated[str | None, typer.Option(help="FROM_ID:TO_ID, the lanelets the route through --map joins")] = None,
+    route: Annotated[str | None, typer.Option(help="FROM_ID:TO_ID, the lanelets the route through --map joins "
+                                              "(default: the map's one route, where it has one)")] = None,
     tracker: Annotated[str, typer.Option(help="tracker name (see `hybridtrack bench --help`)")] = "reference",
     seed: Annotated[int, typer.Option(help="seed of every noise source")] = 0,
     perception: Annotated[str, typer.Option(help="oracle | enet")] = "oracle",
@@ -114,12 +151,14 @@ def sim(
                     ] = False,
     live_port: Annotated[int, typer.Option(help="the live view's port on 127.0.0.1")] = 8765,
     live_rate: Annotated[float, typer.Option(help="the live drive's pace, x real time")] = 1.0,
+    vehicle: VehicleOption = None,
 ) -> None:
     """Run one tracker on one scenario in closed loop (and the reference driver it is judged against)."""
     from hybridtrack.cli.tables import runs_table
     from hybridtrack.runs.reference import run_one
 
     check_count("--seed", seed, 0)
+    car = _vehicle(vehicle)
     scenario = _map_scenario(scenario, map_file, route)
     sink = None
     if live:
@@ -131,7 +170,7 @@ def sim(
         sink.start()  # a port in use is said now, not after the reference drive
         console.print(f"live view: in Foxglove, open a connection to ws://127.0.0.1:{live_port} (the reference "
                       f"drives first, unrecorded; then the tracker's drive streams at {live_rate:g}x real time)")
-    run, _ = run_one(scenario, tracker, seed, perception, plot, record, sink)
+    run, _ = run_one(scenario, tracker, seed, perception, plot, record, sink, vehicle=car)
     console.print(runs_table([run]))
     if not run["success"]:
         console.print(f"[red]failed:[/red] {run['failure_reason']}")
@@ -158,6 +197,7 @@ def bench(
     executor: Annotated[str, typer.Option(help="local (a process pool) | ray (a Ray instance or cluster)")] = "local",
     address: Annotated[str | None, typer.Option(help="with --executor ray: the cluster's head (host:port, or "
                                                 "auto); without it a local Ray instance is started")] = None,
+    vehicle: VehicleOption = None,
 ) -> None:
     """The paper's benchmark: every tracker on every scenario, in the paper's table layout."""
     from hybridtrack.cli.tables import comfort_table, comparison_table, paper_table, seeds_table
@@ -172,6 +212,7 @@ def bench(
     check_count("--seeds", seeds)
     check_count("--workers", workers)
     check_executor(executor, address)
+    car = _vehicle(vehicle)
     records: list[dict] = []
     with Bar("bench") as bar:
         task = bar.add_task("", total=None)
@@ -182,7 +223,7 @@ def bench(
 
             plot_dir = plots if k == 0 else None  # pictures of the first seed
             records += run_bench(scenarios_, trackers_, seed + k, perception, workers, plot_dir, progress, record,
-                                 executor, address)
+                                 executor, address, vehicle=car)
     if seeds == 1:
         title = (f"Tracking and stability, the paper's layout (seed {seed}, perception {perception}); "
                  "(x) = shadow-mode RMSE(steer) of a failed run")
@@ -210,23 +251,21 @@ def replay(
                                                        "shadows")] = None,
     scenario: Annotated[str | None, typer.Option(help="the scenario whose map the GPS trackers follow")] = None,
     map_file: Annotated[Path | None, typer.Option("--map", help="or a Lanelet2 map ...")] = None,
-    route: Annotated[str | None, typer.Option(help="... and the route through it, FROM_ID:TO_ID")] = None,
+    route: Annotated[str | None, typer.Option(help="... and the route through it, FROM_ID:TO_ID (default: the "
+                                              "map's one route, where it has one)")] = None,
     perception: Annotated[str, typer.Option(help="oracle (label images) | enet")] = "oracle",
     topic: Annotated[list[str] | None, typer.Option(
-        help="KEY=NAME: read a topic under another name (keys: nmea, fix, imu, imu_rpy, labels, image, wheel, "
-             "steering)")] = None,
+        help="KEY=NAME: the topic to read for KEY where the bag has several of its type (keys: nmea, fix, imu, "
+             "imu_rpy, labels, image, wheel, steering); each input is otherwise found by our name or its type")] = None,
     json_path: Annotated[Path | None, typer.Option("--json", help="write the commands and decisions here")] = None,
     plot: Annotated[Path | None, typer.Option(help="write a PNG here")] = None,
     out: Annotated[Path | None, typer.Option(help="write the commands and decisions as a bag here")] = None,
+    vehicle: VehicleOption = None,
 ) -> None:
     """Run trackers and the observer open loop on a recorded drive (each tracker's RMSE(steer)
     against the driven steering), or plot the GNSS reliability timeline of an NMEA log."""
-    import dataclasses
+    from hybridtrack.bags.replay import KEYS
 
-    from hybridtrack.bags.messages import TOPICS
-    from hybridtrack.bags.replay import EXPECTED
-
-    REPLAY_KEYS = [k for k in EXPECTED if k != "run"]  # noqa: N806
     if log.is_file() and log.suffix not in (".mcap", ".db3"):  # a plain NMEA log
         from hybridtrack.bags.nmea_log import reliability_timeline
 
@@ -245,14 +284,14 @@ def replay(
     from hybridtrack.bags.replay import replay as run_replay
     from hybridtrack.cli.tables import replay_table
 
-    topics = TOPICS
+    choose: dict[str, str] = {}
     for item in topic or []:
         key, _, name = item.partition("=")
-        if key not in REPLAY_KEYS or not name:
-            raise HybridtrackError(f"--topic must be KEY=NAME with KEY one of {', '.join(REPLAY_KEYS)}, got {item!r}")
-        topics = dataclasses.replace(topics, **{key: name})
+        if key not in KEYS or not name:
+            raise HybridtrackError(f"--topic must be KEY=NAME with KEY one of {', '.join(KEYS)}, got {item!r}")
+        choose[key] = name
     sc = _map_scenario(scenario, map_file, route, need=False)
-    result = run_replay(log, tracker, sc, perception, topics)
+    result = run_replay(log, tracker, sc, perception, choose=choose, vehicle=_vehicle(vehicle))
     console.print(replay_table(result))
     for kind, n in result.counts.items():
         if n:
@@ -333,6 +372,72 @@ def maps_export(
     console.print(f"{osm}: route {first}:{last}; scenario file {companion}")
 
 
+@maps_app.command("from-track")
+def maps_from_track(
+    log: Annotated[Path, typer.Argument(help="a recorded drive: a ROS 2 bag (folder or .mcap) with NavSatFix or "
+                                        "NMEA fixes, or a plain NMEA log")],
+    out: Annotated[Path, typer.Option(help="write the Lanelet2 map (OSM XML) here")],
+    width: Annotated[float, typer.Option(help="lane width [m]")] = 3.5,
+    smoothing: Annotated[float, typer.Option(help="the smoothing's cutoff wavelength [m]: a wiggle this long keeps "
+                                             "half its amplitude")] = 40.0,
+    marking: Annotated[str, typer.Option(help="paint of the lane's lines (the track does not say): dashed | solid | "
+                                         "none")] = "dashed",
+    topic: Annotated[str | None, typer.Option(help="the bag's fix topic, where it has several")] = None,
+) -> None:
+    """Draw a Lanelet2 lane along a recorded drive's fixes, smoothed (teach the path once, track it
+    again): a map with one route, for sim, replay and maps info (maps/from_track.py)."""
+    from hybridtrack.maps.from_track import from_track
+
+    lane, (first, last) = from_track(log, out, width, smoothing, marking, topic)
+    hd = lane.hdmap
+    radius = f"{1.0 / lane.max_curvature:.0f} m" if lane.max_curvature > 0 else "none"
+    console.print(f"{out}: a {lane.width_m:g} m lane along {hd.length:.1f} m of {escape(str(log))} ({lane.fixes} "
+                  f"fixes over {lane.duration_s:.1f} s, {lane.kept} kept), UTM zone {hd.utm_zone}; route "
+                  f"{first}:{last}, the map's one (--route may be left out)", highlight=False)
+    console.print(f"smoothing (cutoff {lane.cutoff_m:g} m) moved the fixes by at most {100 * lane.moved_max_m:.1f} cm "
+                  f"(at s = {lane.moved_max_at_m:.1f} m), RMS {100 * lane.moved_rms_m:.2f} cm; tightest radius "
+                  f"{radius}; speed {3.6 * hd.speed_limit.min():.0f}-{3.6 * hd.speed_limit.max():.0f} km/h as driven",
+                  highlight=False)
+    for why, n in lane.skipped.items():
+        console.print(f"[yellow]left out:[/yellow] {n} {escape(why)}", highlight=False)
+
+
+import_app = typer.Typer(no_args_is_help=True, help="Drives recorded by others, as ROS 2 bags in standard types.")
+app.add_typer(import_app, name="import")
+
+
+@import_app.command("comma2k19")
+def import_comma2k19(
+    segment: Annotated[Path, typer.Argument(help="a comma2k19 segment folder (.../DONGLE|START_TIME/SEGMENT)")],
+    out: Annotated[Path, typer.Option(help="the bag folder to write (replaced if it exists)")],
+    poses: Annotated[str, typer.Option(help="laika (the fused decimetre poses, with orientation) | ublox (the "
+                                       "receiver's fixes; the IMU a gyro alone)")] = "laika",
+    style: Annotated[str, typer.Option(help="standard (ROS types, wheel speed a TwistStamped) | autoware "
+                                       "(Autoware's topic names and VelocityReport)")] = "standard",
+) -> None:
+    """Write a comma2k19 segment (its processed logs) as a ROS 2 bag in standard types on a UTC
+    clock, as another stack records a drive (bags/comma2k19.py)."""
+    from rich.table import Table
+
+    from hybridtrack.bags.comma2k19 import import_segment
+
+    rep = import_segment(segment, out, poses, style)
+    table = Table(title=f"{out}: comma2k19 segment, poses {rep.poses}, style {rep.style}")
+    for col in ("topic", "type", "messages"):
+        table.add_column(col)
+    for name, (kind, n) in rep.topics.items():
+        table.add_row(name, kind, str(n))
+    console.print(table)
+    latency = f"; the u-blox fixes logged {1e3 * rep.ublox_latency_s:.0f} ms after they were measured (median)" \
+        if rep.ublox_latency_s is not None else ""
+    console.print(f"{rep.duration_s:.1f} s from {rep.utc_start} (UTC = boot clock + {rep.utc_offset_s:.6f} s); UTM "
+                  f"zone {rep.utm_zone}, meridian convergence {rep.convergence_deg:+.3f} deg{latency}", highlight=False)
+    for why, n in rep.skipped.items():
+        console.print(f"[yellow]left out:[/yellow] {n} {escape(why)}", highlight=False)
+    for note in rep.notes:
+        console.print(escape(note), highlight=False)
+
+
 roads_app = typer.Typer(no_args_is_help=True, help="Random roads in the scenario format: generate, profiles.")
 app.add_typer(roads_app, name="roads")
 
@@ -399,6 +504,7 @@ def campaign(
     executor: Annotated[str, typer.Option(help="local (a process pool) | ray (a Ray instance or cluster)")] = "local",
     address: Annotated[str | None, typer.Option(help="with --executor ray: the cluster's head (host:port, or "
                                                 "auto); without it a local Ray instance is started")] = None,
+    vehicle: VehicleOption = None,
 ) -> None:
     """Robustness campaign: every tracker on every road (a folder of scenario files, or generated
     roads), success with Wilson intervals, the best-single-tracker bound, the failure causes."""
@@ -418,6 +524,7 @@ def campaign(
     get_profile(profile)
     check_perception(perception)
     check_executor(executor, address)
+    car = _vehicle(vehicle)
     trackers_ = tracker or list(BUILTINS)
     tmp = None
     if generate is not None:  # the roads are kept where the results that name them are
@@ -447,7 +554,7 @@ def campaign(
             result = run_campaign(files, trackers_, list(range(seeds)), workers, perception,
                                   lambda done, total, what: bar.update(task, completed=done, total=total,
                                                                        description=what), record,
-                                  executor, address)
+                                  executor, address, vehicle=car)
         finally:
             if tmp is not None:
                 tmp.cleanup()
@@ -466,7 +573,7 @@ def campaign(
     if report is not None and result["runs"]:
         from hybridtrack.campaign.report import write_report
 
-        paths = write_report(result, report, trackers_, perception=perception)
+        paths = write_report(result, report, trackers_, perception=perception, vehicle=car)
         console.print(f"report: {len(paths)} plots in {report}/")
 
 
@@ -488,6 +595,7 @@ def faults(
     json_path: Annotated[Path | None, typer.Option("--json", help='write {"runs": [...], "summary": {...}} here')
                          ] = None,
     report: Annotated[Path | None, typer.Option(help="write the plots into this folder")] = None,
+    vehicle: VehicleOption = None,
 ) -> None:
     """Fault campaign: random fault schedules (docs/faults.md) on each scenario, every tracker driving
     each; outcome rates (in lane, safe stop, left the lane) with Wilson intervals per tracker and
@@ -502,12 +610,13 @@ def faults(
     check_count("--workers", workers)
     check_perception(perception)
     check_executor(executor, address)
+    car = _vehicle(vehicle)
     trackers_ = tracker or [t for t in BUILTINS if t != "reference"]
     with Bar("faults") as bar:
         task = bar.add_task("", total=None)
         result = run_faults(scenario or ["shuttle"], trackers_, runs, seed, intensity, kind, perception, workers,
                             executor, address, lambda done, total, what: bar.update(
-                                task, completed=done, total=total, description=what))
+                                task, completed=done, total=total, description=what), vehicle=car)
     summary = result["summary"]
     for table in faults_tables(summary):
         console.print(table)
@@ -534,29 +643,32 @@ app.add_typer(lanes_app, name="lanes")
 
 @lanes_app.command("process")
 def lanes_process(
-    image: Annotated[Path, typer.Argument(help="CULane-style label PNG (0 background, 1..4 lanes), 1640 x 590")],
+    image: Annotated[Path, typer.Argument(help="CULane-style label PNG (0 background, 1..4 lanes) at the camera's "
+                                          "size (the Ioniq's: 1640 x 590), or with --enet a camera image")],
     json_path: Annotated[Path | None, typer.Option("--json", help="write path, lane_reliability, lanes here")] = None,
     plot: Annotated[Path | None, typer.Option(help="write the top-view / camera picture (paper Fig. 9) here")] = None,
     enet: Annotated[bool, typer.Option(help="IMAGE is a camera image: segment it with ENet-SAD first")] = False,
     model: Annotated[Path | None, typer.Option(help="ONNX model for --enet (default: the shipped one)")] = None,
+    vehicle: VehicleOption = None,
 ) -> None:
-    """Run the lane pipeline on one label image (or camera image, --enet): vision path, lane
-    reliability, per-lane fits."""
+    """Run the lane pipeline on one label image (or camera image, --enet) of the vehicle's camera:
+    vision path, lane reliability, per-lane fits (the top view from that camera's intrinsics, mount
+    and pitch)."""
     from rich.table import Table
 
     from hybridtrack.lanes.io import read_label_png
     from hybridtrack.lanes.pipeline import LANE_NAMES, LaneProcessor
     from hybridtrack.sensors.camera import CameraModel
-    from hybridtrack.vehicle.params import IONIQ_ELECTRIC_2020
 
+    cam = CameraModel.from_vehicle(_vehicle(vehicle))
     if enet:
         from hybridtrack.perception.culane import read_image
         from hybridtrack.perception.segmenter import EnetSegmenter
 
-        labels = EnetSegmenter(model).lane_labels(read_image(image))
+        labels = EnetSegmenter(model).lane_labels(read_image(image), cam)
     else:
-        labels = read_label_png(image)
-    proc = LaneProcessor(CameraModel.from_vehicle(IONIQ_ELECTRIC_2020))
+        labels = read_label_png(image, (cam.height, cam.width))
+    proc = LaneProcessor(cam)
     res = proc.process(labels)
     table = Table(title=f"{image}: path from {res.source}, lane reliability {res.lane_reliability}")
     for col in ("lane", "present", "degree", "variance \\[m2]", "pixels", "span \\[m]", "note"):

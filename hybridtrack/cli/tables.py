@@ -192,16 +192,50 @@ def _bound_table(best: dict, trackers: list[str]) -> Table:
 
 
 def replay_table(result) -> Table:
-    """One row per replayed tracker: commands, cycles without one, RMSE(steer) against the driven steering."""
+    """One row per tracker asked for: its commands, cycles without one and the share with one;
+    against the driven steering on its cycles with a command, RMSE(steer) and the mean (command -
+    driven), and on those same cycles the RMSE of the two baselines, zero steering and the map's
+    curvature steering; its switches. A tracker not run has its row with what it lacks; an empty
+    column says why in the note or the caption (no driven steering topic, no map)."""
     table = Table(title=f"replay of {escape(result.bag)} ({result.ticks} control instants"
                   + (f", map of {escape(result.scenario)})" if result.scenario else ")"))
-    for col in ("tracker", "commands", "no command", "RMSE steer vs driven [deg]", "switches"):
-        table.add_column(col, justify="left" if col == "tracker" else "right")
-    for name, tr in result.traces.items():
-        steer = np.asarray(tr.steer, dtype=float)
-        rmse = result.rmse_steer_deg(name)
+    cols = ("tracker", "commands", "no command", "with a command [%]", "RMSE steer vs driven [deg]",
+            "mean command - driven [deg]", "zero steering RMSE [deg]", "map curvature RMSE [deg]", "switches", "note")
+    for col in cols:
+        table.add_column(escape(col), justify="left" if col in ("tracker", "note") else "right")
+
+    def deg(value, digits: int = 3, sign: bool = False) -> str:
+        return "-" if value is None else f"{value:+.{digits}f}" if sign else f"{value:.{digits}f}"
+
+    driven = bool(len(result.driven[0]))
+    for name in [*result.traces, *(n for n in result.not_run if n not in result.traces)]:
+        if name in result.not_run:
+            table.add_row(escape(name), *["-"] * 8, escape(f"not run: {result.not_run[name]}"))
+            continue
+        steer = np.asarray(result.traces[name].steer, dtype=float)
+        cmp = result.comparison(name) or {}
+        base = cmp.get("baselines") or {}
+        curv = base.get("curvature") or {}
+        note = [result.notes[name]] if name in result.notes else []
+        why = result.empty_because(name)
+        if why is not None and driven:  # (no driven steering at all: the caption says it once)
+            note.append(why)
+        if cmp and curv.get("cycles", 0) < cmp["cycles"] and result.curvature_missing is None:
+            note.append(f"curvature baseline on {curv.get('cycles', 0)} of {cmp['cycles']} cycles (the rest off the "
+                        "map or without a fresh fix)")
         table.add_row(escape(name), str(int(np.isfinite(steer).sum())), str(int((~np.isfinite(steer)).sum())),
-                      "-" if rmse is None else f"{rmse:.3f}", str(len(result.switches.get(name, []))))
+                      f"{100 * np.isfinite(steer).mean():.1f}" if len(steer) else "-",
+                      deg(cmp.get("rmse_steer_vs_driven_deg")), deg(cmp.get("mean_command_minus_driven_deg"), 4, True),
+                      deg((base.get("zero") or {}).get("rmse_steer_vs_driven_deg")),
+                      deg(curv.get("rmse_steer_vs_driven_deg")), str(len(result.switches.get(name, []))),
+                      escape("; ".join(note)))
+    caption = []
+    if not driven:
+        caption.append(f"RMSE, mean and baselines empty: {result.driven_missing}")
+    elif result.curvature_missing:
+        caption.append(f"map curvature baseline empty: {result.curvature_missing}")
+    if caption:
+        table.caption = escape("; ".join(caption))
     return table
 
 

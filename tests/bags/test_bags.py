@@ -276,8 +276,8 @@ def test_messages_out_of_order_and_jumps_in_time_are_counted(tmp_path):
         for k, t in enumerate([0.0, 0.05, 0.1, 2.0, 2.05]):  # a 1.9 s gap
             stamp_t = 0.02 if k == 2 else t  # and one header stamp behind its predecessor
             w.write(wheel, round(t * 1e9), Cdr().header(stamp_t, "base_link").floats(5.0, 0, 0, 0, 0, 0).bytes())
-    out = replay(path, ["stanley-gps"], scenario="straight")
-    assert out.ticks == 5 and out.counts["time jumps"] == 1 and out.counts["out of order"] == 1
+    out = replay(path, ["stanley-gps"], scenario="straight")  # the stamp that goes back is not a control instant
+    assert out.ticks == 4 and out.counts["time jumps"] == 1 and out.counts["out of order"] == 1
     assert all(math.isnan(s) for s in out.traces["stanley-gps"].steer)  # no GNSS in this bag: no command
 
 
@@ -329,12 +329,14 @@ def test_other_topic_names_a_crashed_drive_and_two_roads_of_one_name(tmp_path):
                                  imu="/sensing/imu", imu_rpy="/sensing/imu/rpy")
     rec = MessageRecorder([BagSink(tmp_path / "theirs")], theirs)
     simulate("straight", "pp-gps", 0, taps=[rec])
-    with pytest.raises(BagError, match="lacks /imu/data, /vehicle/wheel_speed"):  # (GNSS from /gnss/fix)
-        replay(tmp_path / "theirs", ["pp-gps"])
+    found = replay(tmp_path / "theirs", ["pp-gps"])  # each input found by its type (GNSS: /gnss/fix by our name)
+    assert found.inputs == {"wheel": "/vehicle/status/velocity (type)", "steering": "/vehicle/steering_cmd (name)",
+                            "fix": "/gnss/fix (name)", "imu": "/sensing/imu (type)"}  # (/imu/rpy by name only)
+    assert np.isfinite(found.traces["pp-gps"].steer[10:]).all() and found.rmse_steer_deg("pp-gps") < 1.0
     assert replay(tmp_path / "theirs", ["pp-gps"], topics=theirs).rmse_steer_deg("pp-gps") == 0.0
     with pytest.raises(BagError, match=r"/sensing/imu \(nmea\) is sensor_msgs/msg/Imu"):
         replay(tmp_path / "theirs", ["pp-gps"], topics=dataclasses.replace(theirs, nmea="/sensing/imu"))
-    navsat = replay(tmp_path / "theirs", ["pp-gps"], topics=dataclasses.replace(theirs, nmea="/none"))
+    navsat = replay(tmp_path / "theirs", ["pp-gps"], topics=theirs, choose={"fix": "/gnss/fix"})
     steer = np.asarray(navsat.traces["pp-gps"].steer)  # GNSS from sensor_msgs/NavSatFix when there is no NMEA
     assert np.isfinite(steer[10:]).all() and np.degrees(np.nanmax(np.abs(steer))) < 5.0
 
