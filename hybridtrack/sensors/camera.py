@@ -1,9 +1,10 @@
-"""Camera (Logitech Brio class): the pinhole model from the mount, its fault models and frames.
+"""Camera: the pinhole model from the vehicle's camera parameters, its fault models and frames.
 
 Frames: the vehicle frame is x forward, y left, z up at the rear-axle centre on the ground; the
-camera frame is the computer-vision one (x right, y down, z along the optical axis). Image:
-CULane geometry, 1640 x 590, u to the right, v down. The oracle segmentation that renders label
-images from the HD map is in ``sensors/oracle.py``.
+camera frame is the computer-vision one (x right, y down, z along the optical axis). Image: u to
+the right, v down, at the size of the vehicle's camera (``VehicleParams.camera``; the Ioniq's is
+CULane's geometry, 1640 x 590). The oracle segmentation that renders label images from the HD map
+is in ``sensors/oracle.py``.
 """
 
 from __future__ import annotations
@@ -15,37 +16,62 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hybridtrack.vehicle.params import VehicleParams
+from hybridtrack.vehicle.params import CameraParams, VehicleParams
 
-IMAGE_WIDTH, IMAGE_HEIGHT = 1640, 590  # CULane
+IMAGE_WIDTH, IMAGE_HEIGHT = 1640, 590  # [px] CULane's image size (and the Ioniq camera's)
+_DEFAULT = CameraParams()  # the Ioniq's camera
 
 
 @dataclass(frozen=True)
 class CameraModel:
+    """A pinhole camera on the vehicle: K = [[fx, 0, cx], [0, fy, cy], [0, 0, 1]] (pixel centres at
+    whole numbers), at (x, y, height_m) in the vehicle frame, looking straight ahead with its optical
+    axis ``pitch`` below the horizon. ``from_vehicle`` builds it from a vehicle's ``CameraParams``."""
+
     width: int = IMAGE_WIDTH  # [px]
     height: int = IMAGE_HEIGHT  # [px]
-    hfov: float = math.radians(90.0)  # [rad] horizontal field of view (Brio, paper Table 1)
+    fx: float = _DEFAULT.fx  # [px] 90 deg horizontal field of view at 1640 px (Brio, paper Table 1)
+    fy: float = _DEFAULT.fy  # [px]
+    cx: float = _DEFAULT.cx  # [px] principal point
+    cy: float = _DEFAULT.cy  # [px]
     x: float = 1.47  # [m] ahead of the rear axle (2.13 m behind the bumper on the Ioniq)
-    y: float = 0.0  # [m]
+    y: float = 0.0  # [m] left of the centre line
     height_m: float = 1.55  # [m] above the ground
     pitch: float = math.radians(2.0)  # [rad] optical axis below the horizon
 
     @staticmethod
-    def from_vehicle(params: VehicleParams, pitch: float = math.radians(2.0)) -> CameraModel:
-        return CameraModel(x=params.camera_x, height_m=params.camera_height, pitch=pitch)
+    def from_vehicle(params: VehicleParams) -> CameraModel:
+        """The vehicle's camera: its image size, intrinsics, mount (``params.camera``) and pitch."""
+        c = params.camera
+        return CameraModel(width=c.width_px, height=c.height_px, fx=c.fx, fy=c.fy, cx=c.cx, cy=c.cy,
+                           x=params.camera_x, y=c.left, height_m=c.height, pitch=c.pitch)
 
     def resized(self, width: int, height: int) -> CameraModel:
-        """The same lens and mount at another resolution (fx scales with the width)."""
-        return dataclasses.replace(self, width=width, height=height)
+        """The same lens and mount at another resolution: the image scales by sx = width / W along u
+        and sy = height / H along v, so fx' = sx fx, fy' = sy fy and, pixel centres at whole numbers,
+        cx' = sx (cx + 1/2) - 1/2 (likewise cy')."""
+        w0, h0 = self.width, self.height
+        return dataclasses.replace(self, width=width, height=height, fx=self.fx * width / w0, fy=self.fy * height / h0,
+                             cx=(self.cx + 0.5) * width / w0 - 0.5, cy=(self.cy + 0.5) * height / h0 - 0.5)
+
+    def cropped(self, u0: int, v0: int, width: int, height: int) -> CameraModel:
+        """The camera of the window of ``width`` x ``height`` px whose top-left pixel is (u0, v0):
+        the principal point moves by (-u0, -v0), the focal lengths stay."""
+        return dataclasses.replace(self, width=width, height=height, cx=self.cx - u0, cy=self.cy - v0)
 
     @property
-    def fx(self) -> float:
-        return (self.width / 2.0) / math.tan(self.hfov / 2.0)
+    def hfov(self) -> float:
+        """[rad] horizontal field of view, 2 atan(W / (2 fx))."""
+        return 2.0 * math.atan(self.width / (2.0 * self.fx))
+
+    @property
+    def horizon_v(self) -> float:
+        """[px] image row of the horizon (a ground point at infinity straight ahead): cy - fy tan(pitch)."""
+        return self.cy - self.fy * math.tan(self.pitch)
 
     @functools.cached_property
     def K(self) -> np.ndarray:  # noqa: N802 - the usual name
-        f = self.fx
-        return np.array([[f, 0.0, (self.width - 1) / 2.0], [0.0, f, (self.height - 1) / 2.0], [0.0, 0.0, 1.0]])
+        return np.array([[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
 
     @functools.cached_property
     def R(self) -> np.ndarray:  # noqa: N802
@@ -112,7 +138,7 @@ class CameraFaults:
 @dataclass(frozen=True)
 class LaneFrame:
     stamp: float  # [s] exposure time
-    labels: np.ndarray | None  # (590, 1640) uint8, None for a dropped frame (or an RGB frame)
+    labels: np.ndarray | None  # (H, W) uint8 at the camera's size, None for a dropped frame (or an RGB frame)
     lines_visible: int  # how many of the four label slots have paint in view
     image: np.ndarray | None = None  # (H, W, 3) uint8 BGR camera image (perception "enet")
 

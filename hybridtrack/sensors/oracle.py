@@ -39,7 +39,7 @@ class OracleSegmenter:
         self._image = np.zeros((camera.height, camera.width), dtype=np.uint8) if reuse_image else None
         # nothing is drawn above the horizon (every ground point in front of the camera images below it)
         # nor above the highest false blob: those rows stay zero and are not cleared again
-        horizon = camera.K[1, 2] - camera.fx * math.tan(camera.pitch)
+        horizon = camera.horizon_v
         self._clear_from = max(0, min(math.floor(horizon) - 1, int(0.55 * camera.height) - 21))
 
     def owns(self, image: np.ndarray) -> bool:
