@@ -22,8 +22,9 @@ def imread_checked(path: str | Path, what: str, error: type[Exception], flags: i
     return img
 
 
-def read_label_png(path: str | Path) -> np.ndarray:
-    """A label image from a PNG file; a clear error for a missing, unreadable or wrong file."""
+def read_label_png(path: str | Path, shape: tuple[int, int] | None = None) -> np.ndarray:
+    """A label image from a PNG file, of ``shape`` (H, W: the camera's; default CULane's 590 x 1640);
+    a clear error for a missing, unreadable or wrong file."""
     p = Path(path)
     img = imread_checked(p, "label image", LaneImageError)
     if img.ndim == 3:
@@ -34,7 +35,7 @@ def read_label_png(path: str | Path) -> np.ndarray:
             raise LaneImageError(f"label image {p}: must have one channel of labels 0..4, got {img.shape[2]} "
                                  "channels")
     try:
-        return validate_labels(img)
+        return validate_labels(img) if shape is None else validate_labels(img, shape)
     except LaneImageError as exc:
         raise LaneImageError(f"label image {p}: {exc}") from exc
 
@@ -42,6 +43,6 @@ def read_label_png(path: str | Path) -> np.ndarray:
 def write_label_png(path: str | Path, labels: np.ndarray) -> Path:
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
-    if not cv2.imwrite(str(p), validate_labels(labels)):
+    if not cv2.imwrite(str(p), validate_labels(labels, None)):
         raise LaneImageError(f"label image {p}: could not be written")
     return p

@@ -108,16 +108,17 @@ class LaneResult:
                 "lanes": [lane.as_dict() for lane in self.lanes]}
 
 
-def validate_labels(img: np.ndarray, shape: tuple[int, int] = (IMAGE_HEIGHT, IMAGE_WIDTH)) -> np.ndarray:
-    """A uint8 label image of the expected shape with values 0..4, or a LaneImageError."""
+def validate_labels(img: np.ndarray, shape: tuple[int, int] | None = (IMAGE_HEIGHT, IMAGE_WIDTH)) -> np.ndarray:
+    """A uint8 label image of ``shape`` (H, W: the camera's; CULane's 590 x 1640 by default; None: any)
+    with values 0..4, or a LaneImageError."""
     if not isinstance(img, np.ndarray):
         raise LaneImageError(f"label image must be a numpy array, got {type(img).__name__}")
     if img.ndim == 3 and img.shape[2] == 1:
         img = img[:, :, 0]
     if img.ndim != 2:
         raise LaneImageError(f"label image must be 2-D (H x W, one channel), got shape {img.shape}")
-    if img.shape != shape:
-        raise LaneImageError(f"label image must be {shape[1]} x {shape[0]} (W x H, CULane), got "
+    if shape is not None and img.shape != tuple(shape):
+        raise LaneImageError(f"label image must be {shape[1]} x {shape[0]} (W x H, the camera's), got "
                              f"{img.shape[1]} x {img.shape[0]}")
     if img.dtype.kind == "f":
         if not np.isfinite(img).all():
@@ -133,7 +134,9 @@ def validate_labels(img: np.ndarray, shape: tuple[int, int] = (IMAGE_HEIGHT, IMA
 
 
 class LaneProcessor:
-    """The lane pipeline for one camera; ``process`` takes a label image, returns a LaneResult.
+    """The lane pipeline for one camera; ``process`` takes a label image of the camera's size,
+    returns a LaneResult. The top view's homography comes from the camera (its intrinsics, mount
+    and pitch) unless one is given.
 
     The only state is the lane-width estimate (``reset`` restores the configured width).
 
@@ -147,7 +150,7 @@ class LaneProcessor:
     >>> proc.process(np.zeros((10, 10), dtype=np.uint8))
     Traceback (most recent call last):
     ...
-    hybridtrack.lanes.pipeline.LaneImageError: label image must be 1640 x 590 (W x H, CULane), got 10 x 10
+    hybridtrack.lanes.pipeline.LaneImageError: label image must be 1640 x 590 (W x H, the camera's), got 10 x 10
     """
 
     def __init__(self, camera: CameraModel | None = None, topview: TopView | None = None,
@@ -373,7 +376,7 @@ class LaneProcessor:
         this package rendered itself); ``timed`` records each stage's time in ``timings`` [ms]."""
         clock = time.perf_counter
         t0 = clock()
-        img = validate_labels(labels) if validate else labels
+        img = validate_labels(labels, (self.camera.height, self.camera.width)) if validate else labels
         t1 = clock()
         top = self.warp(img, self._buffers[0])
         t2 = clock()

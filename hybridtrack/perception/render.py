@@ -1,6 +1,6 @@
 """Synthetic RGB camera images of a scenario map, with their labels in CULane form.
 
-The camera model is the lane pipeline's (``sensors.camera.CameraModel``, any resolution); the
+The camera model is the lane pipeline's (``sensors.camera.CameraModel``, any size and intrinsics); the
 scene comes from the HD map: sky or tunnel ceiling, verge or tunnel walls, the road surface
 between the outermost boundaries with an asphalt texture, the painted markings (solid and dashed,
 white, the centre line yellow, faint ones worn), shadows across the road, vehicles ahead that hide
@@ -9,8 +9,8 @@ the lines behind them, tunnel lights, and sensor noise.
 Labels follow CULane: up to four lanes (1 left-left, 2 left, 3 right, 4 right-right, by the
 lines' offsets from the vehicle, as the oracle segmenter assigns them); each lane is one
 polyline through the paint, bridged over dash gaps and behind vehicles (as CULane's annotators
-drew them), sampled every 10 rows of the 590-row image; the label image draws them 16 px wide
-at 1640 px (CULane's segmentation labels), scaled to the image's width.
+drew them), sampled every 10 rows of CULane's 590 (scaled to the image's height); the label image
+draws them 16 px wide at CULane's 1640 px (its segmentation labels), scaled to the image's width.
 """
 
 from __future__ import annotations
@@ -304,15 +304,16 @@ def draw_lanes(lanes: list[np.ndarray | None], height: int, width: int, thicknes
 
 
 class RgbCamera:
-    """The simulator's camera for perception "enet": RGB frames at the network's resolution (the
-    vehicle's camera at a fifth of CULane's size), one look per run drawn from ``rng``, vehicles
-    ahead with the occlusion probability of the fault model, and frame dropouts."""
+    """The simulator's camera for perception "enet": RGB frames of what the network sees of the
+    vehicle's camera (``segmenter.network_camera``: its input window at 328 x 118 px; for the Ioniq
+    the whole image at a fifth of its size), one look per run drawn from ``rng``, vehicles ahead with
+    the occlusion probability of the fault model, and frame dropouts."""
 
     def __init__(self, hdmap: HDMap, faults, rng: np.random.Generator, vehicle=None):
-        from hybridtrack.perception.segmenter import INPUT_HEIGHT, INPUT_WIDTH
+        from hybridtrack.perception.segmenter import network_camera
         from hybridtrack.vehicle.params import IONIQ_ELECTRIC_2020
 
-        self.camera = CameraModel.from_vehicle(vehicle or IONIQ_ELECTRIC_2020).resized(INPUT_WIDTH, INPUT_HEIGHT)
+        self.camera = network_camera(CameraModel.from_vehicle(vehicle or IONIQ_ELECTRIC_2020))
         self.renderer = RoadRenderer(self.camera, hdmap, texture_seed=int(rng.integers(1 << 30)))
         self.faults, self.rng = faults, rng
         day = Look.random(rng)

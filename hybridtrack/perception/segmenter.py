@@ -1,10 +1,19 @@
 """ENet-SAD at run time: the exported ONNX model through onnxruntime (no torch needed).
 
-The network sees the camera at a fifth of CULane's resolution, 328 x 118 px (the same lens and
-mount, so the label image scales back exactly to 1640 x 590 for the lane pipeline), padded to
-328 x 120 (ENet needs multiples of 8). Why this size: one onnxruntime thread on this machine
-segments it in about 20 ms (the target is 25 ms), and a lane 16 px wide at 1640 px is still
-3 px wide here.
+The network sees a camera image of 328 x 118 px (padded to 328 x 120: ENet needs multiples of
+8), a fifth of the Ioniq camera's 1640 x 590 on which it was trained (perception/dataset.py).
+Why this size: one onnxruntime thread on this machine segments it in about 20 ms (the target is
+25 ms), and a lane 16 px wide at 1640 px is still 3 px wide here.
+
+Another camera (``lane_labels(image, camera)``): the network sees the window of the camera image
+with its own aspect, 328 : 118 (``input_window``), the full width of a taller image (the full
+height of a wider one), scaled uniformly, so that the road keeps the proportions it had in
+training. Squeezing a 1164 x 874 image to 328 x 118 instead flattens every line 2.6 times, and
+the network then finds one line of comma2k19's preview frame where the window finds three. The
+window's rows are placed so that the horizon (``CameraModel.horizon_v``) falls at the fraction of
+its height where it fell in training (45 %). The labels come back at the window's size (nearest
+neighbour) into an image of the camera's size, zero outside the window. For the Ioniq's camera
+the window is the whole image, a fifth of it exactly.
 """
 
 from __future__ import annotations
@@ -16,7 +25,8 @@ import cv2
 import numpy as np
 
 from hybridtrack.errors import HybridtrackError
-from hybridtrack.sensors.camera import IMAGE_HEIGHT, IMAGE_WIDTH
+from hybridtrack.sensors.camera import CameraModel
+from hybridtrack.vehicle.params import IONIQ_ELECTRIC_2020
 
 INPUT_WIDTH, INPUT_HEIGHT = 328, 118  # [px] camera image the network sees (1640 x 590 / 5)
 PAD_HEIGHT = 120  # [px] rows after padding to a multiple of 8
@@ -30,6 +40,41 @@ class ModelError(HybridtrackError):
 
 class SegmentationInputError(HybridtrackError):
     """An image the segmenter cannot take (wrong shape, channels or type)."""
+
+
+def _training_horizon() -> float:
+    """Where the horizon fell in the training images, as a fraction of the height from the top:
+    the Ioniq's camera (perception/dataset.py renders its frames), (cy - fy tan(pitch)) / H."""
+    cam = CameraModel.from_vehicle(IONIQ_ELECTRIC_2020)
+    return cam.horizon_v / cam.height
+
+
+TRAINING_HORIZON = _training_horizon()  # [-] 0.45
+
+
+def input_window(camera: CameraModel) -> tuple[int, int, int, int]:
+    """(u0, v0, width, height) [px]: the window of ``camera``'s image the network sees, with the
+    network's aspect 328 : 118. A wider image gives its full height, centred on the principal point's
+    column; a taller one its full width, with the horizon at ``TRAINING_HORIZON`` of the window's
+    height; either clamped to the image."""
+    w_img, h_img = camera.width, camera.height
+    if w_img * INPUT_HEIGHT >= h_img * INPUT_WIDTH:  # as wide or wider than the network's aspect
+        h = h_img
+        w = min(w_img, round(h_img * INPUT_WIDTH / INPUT_HEIGHT))
+        u0 = min(max(round(camera.cx + 0.5 - w / 2.0), 0), w_img - w)
+        return u0, 0, w, h
+    w = w_img
+    h = min(h_img, round(w_img * INPUT_HEIGHT / INPUT_WIDTH))
+    v0 = min(max(round(camera.horizon_v + 0.5 - TRAINING_HORIZON * h), 0), h_img - h)
+    return 0, v0, w, h
+
+
+def network_camera(camera: CameraModel) -> CameraModel:
+    """The camera of the image the network sees: ``camera``'s ``input_window`` at 328 x 118 px
+    (the simulator renders its RGB frames with it)."""
+    u0, v0, w, h = input_window(camera)
+    cam = camera if (u0, v0, w, h) == (0, 0, camera.width, camera.height) else camera.cropped(u0, v0, w, h)
+    return cam.resized(INPUT_WIDTH, INPUT_HEIGHT)
 
 
 def default_model_path() -> Path:
@@ -94,8 +139,28 @@ class EnetSegmenter:
         """(labels (118, 328) uint8, lane probabilities (4,))."""
         return decode(*self.run(image))
 
-    def lane_labels(self, image: np.ndarray, width: int = IMAGE_WIDTH, height: int = IMAGE_HEIGHT) -> np.ndarray:
-        """The label image the lane pipeline reads: ``segment``'s labels scaled (nearest) to CULane's
-        1640 x 590 (the same lens and mount, so the scaling is exact)."""
+    def lane_labels(self, image: np.ndarray, camera: CameraModel | None = None) -> np.ndarray:
+        """The label image the lane pipeline reads, at ``camera``'s size (default: the Ioniq's).
+
+        ``image`` is the camera's own image (H x W), whose ``input_window`` the network sees, or
+        that window already at the network's 328 x 118 (the simulator's frames,
+        ``network_camera``). ``segment``'s labels are scaled (nearest) back to the window, and the
+        rest of the image is background."""
+        cam = camera if camera is not None else CameraModel.from_vehicle(IONIQ_ELECTRIC_2020)
+        shape = getattr(image, "shape", None)
+        if not isinstance(image, np.ndarray) or image.ndim != 3:
+            raise SegmentationInputError(f"the segmenter needs a colour image of shape (H, W, 3), got {shape}")
+        u0, v0, w, h = input_window(cam)
+        if image.shape[:2] == (cam.height, cam.width):
+            image = image[v0 : v0 + h, u0 : u0 + w]
+        elif image.shape[:2] != (INPUT_HEIGHT, INPUT_WIDTH):
+            raise SegmentationInputError(f"a camera image of {image.shape[1]} x {image.shape[0]} px is neither the "
+                                         f"camera's {cam.width} x {cam.height} nor the network's {INPUT_WIDTH} x "
+                                         f"{INPUT_HEIGHT} (give the vehicle whose camera took it)")
         labels, _ = self.segment(image)
-        return cv2.resize(labels, (width, height), interpolation=cv2.INTER_NEAREST)
+        window = cv2.resize(labels, (w, h), interpolation=cv2.INTER_NEAREST)
+        if (w, h) == (cam.width, cam.height):
+            return window
+        out = np.zeros((cam.height, cam.width), np.uint8)
+        out[v0 : v0 + h, u0 : u0 + w] = window
+        return out

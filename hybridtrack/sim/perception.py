@@ -21,13 +21,13 @@ def make_frame_pipeline(vehicle, perception: str = "oracle"):
     check_perception(perception)
     cam = CameraModel.from_vehicle(vehicle)
     proc = LaneProcessor(cam)
-    if perception == "enet":  # RGB frame -> ENet-SAD labels at 1/5 scale -> CULane size -> the pipeline
+    if perception == "enet":  # RGB frame (the network's view) -> ENet-SAD labels -> the camera's size -> the pipeline
         from hybridtrack.perception.segmenter import EnetSegmenter
 
         segmenter = EnetSegmenter()
 
         def run_enet(frame) -> LaneResult:
-            labels = segmenter.lane_labels(frame.image, cam.width, cam.height)
+            labels = segmenter.lane_labels(frame.image, cam)
             return proc.process(labels, stamp=frame.stamp, validate=False)
 
         run_enet.processor = proc

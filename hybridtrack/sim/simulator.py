@@ -160,7 +160,7 @@ class Simulator:
             # (one image, drawn again every frame: each frame is processed before the next)
             self.oracle = (OracleSegmenter(CameraModel.from_vehicle(vehicle), hdmap, cfg.camera_faults, rng_cam,
                                            reuse_image=True) if perception == "oracle"
-                           else RgbCamera(hdmap, cfg.camera_faults, rng_cam))
+                           else RgbCamera(hdmap, cfg.camera_faults, rng_cam, vehicle))
 
         # initial pose from the start spec
         st0 = sc.start
