@@ -27,6 +27,7 @@ from hybridtrack.scale import error_text, make_executor
 from hybridtrack.sim.result import SafeState, SimResult
 from hybridtrack.sim.simulator import RUNOUT, simulate
 from hybridtrack.trackers.registry import resolve
+from hybridtrack.vehicle.params import IONIQ_ELECTRIC_2020
 
 OUTCOMES = ("in_lane", "safe_stop", "left_lane")
 WORST = 10  # schedules listed as the worst
@@ -57,14 +58,15 @@ def outcome_of(res: SimResult) -> str:
 
 
 def run_fault(args: tuple) -> dict:
-    """One fault run: (scenario, tracker, seed, intensity, kinds, perception) -> its record."""
-    scenario, tracker, seed, intensity, kinds, perception = args
+    """One fault run: (scenario, tracker, seed, intensity, kinds, perception, vehicle) -> its record
+    (``vehicle`` a VehicleParams)."""
+    scenario, tracker, seed, intensity, kinds, perception, vehicle = args
     base = _base(args)
     try:
         sc = load_scenario(scenario)
         schedule = draw_schedule(seed, sc.name, drive_time(sc), intensity, kinds)
         base.update({"scenario": sc.name, "faults": [f.as_dict() for f in schedule.faults], "kinds": schedule.kinds()})
-        res = simulate(sc, tracker, seed, perception=perception, faults=schedule)
+        res = simulate(sc, tracker, seed, perception=perception, faults=schedule, vehicle=vehicle)
     except Exception as exc:  # noqa: BLE001 - a crash inside a campaign is a record, never a lost run
         return _error(base, error_text(exc))
     rec = summarize(res)
@@ -79,10 +81,11 @@ def run_fault(args: tuple) -> dict:
 
 
 def _base(args: tuple) -> dict:
-    """What a run's record says before it runs: the task's names and seed, and how to replay it."""
-    scenario, tracker, seed, intensity, kinds, perception = args
+    """What a run's record says before it runs: the task's names, vehicle and seed, and how to replay it."""
+    scenario, tracker, seed, intensity, kinds, perception, vehicle = args
     return {"scenario": Path(scenario).stem, "tracker": tracker, "seed": seed, "intensity": intensity, "faults": [],
-            "kinds": [], "replay": replay_command(scenario, tracker, seed, intensity, kinds, perception)}
+            "kinds": [], "vehicle": vehicle.name,
+            "replay": replay_command(scenario, tracker, seed, intensity, kinds, perception, vehicle)}
 
 
 def _error(base: dict, error: str) -> dict:
@@ -91,12 +94,15 @@ def _error(base: dict, error: str) -> dict:
 
 
 def replay_command(scenario: str, tracker: str, seed: int, intensity: str, kinds: list[str] | None,
-                   perception: str) -> str:
-    """The command that runs this one fault run again, alone."""
+                   perception: str, vehicle=None) -> str:
+    """The command that runs this one fault run again, alone (``--vehicle``: the file the vehicle
+    was read from, or its name, unless it is the default Ioniq)."""
     args = ["hybridtrack", "faults", "--scenario", str(scenario), "--runs", "1", "--seed", str(seed), "--intensity",
             intensity, "--tracker", tracker, *[a for k in kinds or [] for a in ("--kind", k)]]
     if perception != "oracle":
         args += ["--perception", perception]
+    if vehicle is not None and vehicle != IONIQ_ELECTRIC_2020:
+        args += ["--vehicle", vehicle.source or vehicle.name]
     return shlex.join(args)
 
 
@@ -136,9 +142,10 @@ def summarize_faults(records: list[dict], trackers: list[str]) -> dict:
 def run_faults(scenarios: list[str], trackers: list[str], runs: int = 100, seed: int = 0,
                intensities: list[str] | None = None, kinds: list[str] | None = None, perception: str = "oracle",
                workers: int | None = None, executor: str = "local", address: str | None = None,
-               progress: Callable[[int, int, str], None] | None = None) -> dict:
-    """``runs`` schedules per scenario and intensity, each driven by every tracker. Returns
-    {"runs": [...], "summary": {...}}, runs in (scenario, intensity, run, tracker) order."""
+               progress: Callable[[int, int, str], None] | None = None, vehicle=IONIQ_ELECTRIC_2020) -> dict:
+    """``runs`` schedules per scenario and intensity, each driven by every tracker in ``vehicle`` (a
+    VehicleParams). Returns {"runs": [...], "summary": {...}}, runs in (scenario, intensity, run,
+    tracker) order."""
     check_count("--runs", runs, 1, FaultCampaignError)
     check_count("--seed", seed, 0, FaultCampaignError)
     intensities = list(dict.fromkeys(intensities or ["mid"]))
@@ -158,7 +165,7 @@ def run_faults(scenarios: list[str], trackers: list[str], runs: int = 100, seed:
     for s in scenarios:  # an unknown name or a broken file: a clear error before any run
         if drive_time(load_scenario(s)) <= FIRST_AT:
             raise FaultCampaignError(f"{s}: the drive takes under {FIRST_AT:g} s, too short for a fault schedule")
-    tasks = [(s, t, seed + k, i, list(kinds) if kinds else None, perception)
+    tasks = [(s, t, seed + k, i, list(kinds) if kinds else None, perception, vehicle)
              for s in scenarios for i in intensities for k in range(runs) for t in trackers]
     out: dict[int, dict] = {}
     with make_executor(executor, workers, address) as ex:

@@ -140,15 +140,18 @@ def worst_drives(runs: list[dict], n: int) -> list[tuple[str, int]]:
 
 
 def write_report(result: dict, out: str | Path, trackers: list[str], worst: int = 3,
-                 perception: str = "oracle") -> list[Path]:
+                 perception: str = "oracle", vehicle=None) -> list[Path]:
+    """The campaign's plots; the worst drives are driven again (with ``vehicle``, a VehicleParams;
+    None: the Ioniq) to draw them."""
     from hybridtrack.campaign.runner import run_drive
+    from hybridtrack.vehicle.params import IONIQ_ELECTRIC_2020
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     paths = [plot_success_rates(result["summary"], trackers, out / "success_rates.png"),
              plot_curvature_speed(result["runs"], result["roads"], trackers, out / "curvature_speed.png")]
     for k, (file, seed) in enumerate(worst_drives(result["runs"], worst), start=1):
-        drive = run_drive(file, trackers, seed, perception, keep=True)
+        drive = run_drive(file, trackers, seed, perception, keep=True, vehicle=vehicle or IONIQ_ELECTRIC_2020)
         res = drive["results"]
         runs = [res[t] for t in trackers if t in res]
         name = f"worst_{k}_{Path(file).stem}_seed{seed}.png"

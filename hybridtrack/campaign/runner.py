@@ -20,6 +20,7 @@ from hybridtrack.metrics import METRIC_KEYS, summarize
 from hybridtrack.scale import error_text, make_executor
 from hybridtrack.sim.simulator import simulate
 from hybridtrack.trackers.registry import BUILTINS, resolve
+from hybridtrack.vehicle.params import IONIQ_ELECTRIC_2020, VehicleParams
 
 SCENARIO_SUFFIXES = (".yaml", ".yml")
 
@@ -39,19 +40,20 @@ def discover(folder: str | Path) -> list[Path]:
     return files
 
 
-def _error_record(scenario: str, file: str, tracker: str, seed: int, error: str) -> dict:
+def _error_record(scenario: str, file: str, tracker: str, seed: int, error: str, vehicle: str) -> dict:
     rec = dict.fromkeys(METRIC_KEYS)
     rec.update({"scenario": scenario, "tracker": tracker, "seed": seed, "success": False, "file": file,
-                "failure_reason": f"error: {error}", "error": error, "failed_at_m": None})
+                "failure_reason": f"error: {error}", "error": error, "failed_at_m": None, "vehicle": vehicle})
     rec["cause"] = "error"
     return rec
 
 
 def run_drive(file: str, trackers: list[str], seed: int, perception: str = "oracle", keep: bool = False,
-              record: str | None = None) -> dict:
+              record: str | None = None, vehicle: VehicleParams = IONIQ_ELECTRIC_2020) -> dict:
     """One road with one noise seed: the reference (every other tracker in its shadow), then each
-    tracker. Returns {"road", "records"} (and "results", the SimResults, with ``keep``), or
-    {"file", "broken"} when the file does not load. ``record``: a folder for one bag per drive."""
+    tracker, all driving ``vehicle``. Returns {"road", "records"} (and "results", the SimResults,
+    with ``keep``), or {"file", "broken"} when the file does not load. ``record``: a folder for one
+    bag per drive."""
     try:
         sc = load_scenario(file)
     except HybridtrackError as exc:
@@ -61,24 +63,25 @@ def run_drive(file: str, trackers: list[str], seed: int, perception: str = "orac
     road = {"file": file, "scenario": sc.name, "length_m": sc.hdmap.length, "curves": road_curves(sc)}
     try:
         ref = simulate(sc, REFERENCE, seed, perception=perception, shadows=[t for t in trackers if t != REFERENCE],
-                       taps=recording(record, file, REFERENCE, seed))
+                       taps=recording(record, file, REFERENCE, seed), vehicle=vehicle)
     except Exception as exc:  # noqa: BLE001 - a crash inside a campaign is a record, never a lost run
         err = f"in the reference run: {error_text(exc)}"
-        return {"road": road, "records": [_error_record(sc.name, file, t, seed, err) for t in trackers]}
+        return {"road": road, "records": [_error_record(sc.name, file, t, seed, err, vehicle.name) for t in trackers]}
     records, results = [], {}
     for t in trackers:
         try:
             res = ref if t == REFERENCE else simulate(sc, t, seed, perception=perception,
-                                                      taps=recording(record, file, t, seed))
+                                                      taps=recording(record, file, t, seed), vehicle=vehicle)
             rec = summarize(res, ref, ref.shadows.get(t))
             rec["file"] = file
+            rec["vehicle"] = vehicle.name
             if not rec["success"]:
                 rec["failure"] = failure_fields(res)
                 rec["cause"] = classify(rec)
             if keep:
                 results[t] = res
         except Exception as exc:  # noqa: BLE001
-            rec = _error_record(sc.name, file, t, seed, error_text(exc))
+            rec = _error_record(sc.name, file, t, seed, error_text(exc), vehicle.name)
         if t in ref.extras.get("shadow_errors", {}):  # its shadow RMSE(steer) lacks the cycles after the crash
             rec["shadow_error"] = ref.extras["shadow_errors"][t]
         records.append(clean(rec))
@@ -100,10 +103,12 @@ def check_counts(**counts: int) -> None:
 def run_campaign(files: list[str | Path], trackers: list[str] | None = None, seeds: list[int] | None = None,
                  workers: int | None = None, perception: str = "oracle",
                  progress: Callable[[int, int, str], None] | None = None, record: str | Path | None = None,
-                 executor: str = "local", address: str | None = None) -> dict:
-    """Every tracker on every (file, seed). Returns {"runs", "summary", "roads", "broken"}:
-    ``runs`` in (file, seed, tracker) order, ``broken`` the files that did not load, by name.
-    ``executor``: ``local`` (a pool of ``workers`` processes) or ``ray`` (``address``: a cluster's)."""
+                 executor: str = "local", address: str | None = None,
+                 vehicle: VehicleParams = IONIQ_ELECTRIC_2020) -> dict:
+    """Every tracker on every (file, seed), driving ``vehicle``. Returns {"runs", "summary", "roads",
+    "broken"}: ``runs`` in (file, seed, tracker) order, ``broken`` the files that did not load, by
+    name. ``executor``: ``local`` (a pool of ``workers`` processes) or ``ray`` (``address``: a
+    cluster's); the vehicle travels in every task."""
     trackers = list(trackers or BUILTINS)
     seeds = list(seeds if seeds is not None else [0])
     if not files:
@@ -121,7 +126,7 @@ def run_campaign(files: list[str | Path], trackers: list[str] | None = None, see
     if workers is not None:
         check_counts(workers=workers)
     files = [str(f) for f in files]
-    tasks = [(f, trackers, s, perception, False, None if record is None else str(record))
+    tasks = [(f, trackers, s, perception, False, None if record is None else str(record), vehicle)
              for f in files for s in seeds]
     total = len(tasks) * len(trackers)
     done = 0
@@ -140,7 +145,7 @@ def run_campaign(files: list[str | Path], trackers: list[str] | None = None, see
                 f, s = tasks[i][0], tasks[i][2]
                 err = f"the worker process died: {error_text(out)}"
                 out = {"road": {"file": f, "scenario": Path(f).stem, "length_m": None, "curves": []},
-                       "records": [_error_record(Path(f).stem, f, t, s, err) for t in trackers]}
+                       "records": [_error_record(Path(f).stem, f, t, s, err, vehicle.name) for t in trackers]}
             collect(i, out)
     runs, roads, broken = [], {}, {}
     for i in range(len(tasks)):

@@ -3,7 +3,8 @@
 Every tracker is judged against the reference driver on the same scenario and seed: the
 reference drives once, with every other tracker in shadow mode (shadow RMSE(steer)), then each
 tracker drives on its own (RMSE(steer) against the reference's steering at the same station).
-The bench spreads these runs over an executor: a local process pool, or Ray (scale/).
+The bench spreads these runs over an executor: a local process pool, or Ray (scale/); the vehicle
+(``VehicleParams``, a picklable frozen dataclass) travels in every task, and every record names it.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from hybridtrack.scale import make_executor
 from hybridtrack.sim.result import SimResult
 from hybridtrack.sim.simulator import simulate
 from hybridtrack.trackers.registry import resolve
+from hybridtrack.vehicle.params import IONIQ_ELECTRIC_2020, VehicleParams
 
 REFERENCE = "reference"
 
@@ -43,10 +45,11 @@ def _check_names(scenarios: list[str], trackers: list[str]) -> None:
 
 
 def run_one(scenario: str | Scenario, tracker: str, seed: int = 0, perception: str = "oracle",
-            plot: str | Path | None = None, record: str | Path | None = None, live=None) -> tuple[dict, SimResult]:
-    """One tracker on one scenario (a name, a file, or a Scenario), with its reference run:
-    (JSON record, SimResult). ``record``: a folder to write the tracker's drive into as a bag;
-    ``live``: a LiveSink to stream it to (hybridtrack.bags.live)."""
+            plot: str | Path | None = None, record: str | Path | None = None, live=None,
+            vehicle: VehicleParams = IONIQ_ELECTRIC_2020) -> tuple[dict, SimResult]:
+    """One tracker on one scenario (a name, a file, or a Scenario), with its reference run, both
+    driving ``vehicle``: (JSON record, SimResult). ``record``: a folder to write the tracker's drive
+    into as a bag; ``live``: a LiveSink to stream it to (hybridtrack.bags.live)."""
     if isinstance(scenario, Scenario):
         _check_names([], [tracker])
         sc = scenario
@@ -57,9 +60,11 @@ def run_one(scenario: str | Scenario, tracker: str, seed: int = 0, perception: s
     taps = recording(record, sc.name, tracker, seed, live)
     with threadpool_limits(limits=1):  # one BLAS thread, as bench and campaign drive (scale.executor.run_task)
         ref = simulate(sc, REFERENCE, seed, perception=perception, shadows=shadows,
-                       taps=taps if tracker == REFERENCE else None)
-        res = ref if tracker == REFERENCE else simulate(sc, tracker, seed, perception=perception, taps=taps)
+                       taps=taps if tracker == REFERENCE else None, vehicle=vehicle)
+        res = ref if tracker == REFERENCE else simulate(sc, tracker, seed, perception=perception, taps=taps,
+                                                        vehicle=vehicle)
     record = summarize(res, ref, ref.shadows.get(tracker))
+    record["vehicle"] = vehicle.name
     if plot is not None:
         from hybridtrack.sim.plots import plot_run
 
@@ -70,29 +75,33 @@ def run_one(scenario: str | Scenario, tracker: str, seed: int = 0, perception: s
 # --- the bench: two phases over a process pool ---
 
 def _reference_task(args) -> tuple[str, dict, dict, ReferenceSteer, SimResult | None]:
-    scenario, trackers, seed, perception, keep, record = args
+    scenario, trackers, seed, perception, keep, record, vehicle = args
     sc = load_scenario(scenario)
     shadows = [t for t in trackers if t != REFERENCE]
     taps = recording(record, scenario, REFERENCE, seed) if REFERENCE in trackers else None
-    ref = simulate(sc, REFERENCE, seed, perception=perception, shadows=shadows, taps=taps)
+    ref = simulate(sc, REFERENCE, seed, perception=perception, shadows=shadows, taps=taps, vehicle=vehicle)
     shadow_vals = {t: ref.shadows[t] for t in shadows}
-    return scenario, summarize(ref, ref), shadow_vals, ReferenceSteer(ref.s, ref.steer_cmd), (ref if keep else None)
+    rec = {**summarize(ref, ref), "vehicle": vehicle.name}
+    return scenario, rec, shadow_vals, ReferenceSteer(ref.s, ref.steer_cmd), (ref if keep else None)
 
 
 def _tracker_task(args) -> tuple[str, str, dict, SimResult | None]:
-    scenario, tracker, seed, perception, ref_steer, shadow, keep, record = args
+    scenario, tracker, seed, perception, ref_steer, shadow, keep, record, vehicle = args
     sc = load_scenario(scenario)
-    res = simulate(sc, tracker, seed, perception=perception, taps=recording(record, scenario, tracker, seed))
-    return scenario, tracker, summarize(res, ref_steer, shadow), (res if keep else None)
+    res = simulate(sc, tracker, seed, perception=perception, taps=recording(record, scenario, tracker, seed),
+                   vehicle=vehicle)
+    rec = {**summarize(res, ref_steer, shadow), "vehicle": vehicle.name}
+    return scenario, tracker, rec, (res if keep else None)
 
 
 def run_bench(scenarios: list[str], trackers: list[str], seed: int = 0, perception: str = "oracle",
               workers: int | None = None, plots: str | Path | None = None,
               progress: Callable[[int, int, str], None] | None = None,
-              record: str | Path | None = None, executor: str = "local", address: str | None = None) -> list[dict]:
-    """Every tracker on every scenario; returns the JSON records in (scenario, tracker) order.
-    ``record``: a folder to write every tracker's drive into, one bag each; ``executor``: ``local``
-    (``workers`` processes) or ``ray`` (``address``: a cluster's)."""
+              record: str | Path | None = None, executor: str = "local", address: str | None = None,
+              vehicle: VehicleParams = IONIQ_ELECTRIC_2020) -> list[dict]:
+    """Every tracker on every scenario, driving ``vehicle``; returns the JSON records in (scenario,
+    tracker) order. ``record``: a folder to write every tracker's drive into, one bag each;
+    ``executor``: ``local`` (``workers`` processes) or ``ray`` (``address``: a cluster's)."""
     _check_names(scenarios, trackers)
     total = len(scenarios) * len(trackers) + (0 if REFERENCE in trackers else len(scenarios))
     done = 0
@@ -109,7 +118,8 @@ def run_bench(scenarios: list[str], trackers: list[str], seed: int = 0, percepti
             progress(done, total, what)
 
     with make_executor(executor, workers, address) as ex:
-        ref_tasks = [(s, trackers, seed, perception, keep and REFERENCE in trackers, record) for s in scenarios]
+        ref_tasks = [(s, trackers, seed, perception, keep and REFERENCE in trackers, record, vehicle)
+                     for s in scenarios]
         for scenario, rec, sh, ref, res in ex.map(_reference_task, ref_tasks,
                                                   lambda i, out: tick(f"{out[0]} / {REFERENCE}")):
             refs[scenario], shadows[scenario] = ref, sh
@@ -117,7 +127,7 @@ def run_bench(scenarios: list[str], trackers: list[str], seed: int = 0, percepti
                 records[(scenario, REFERENCE)] = rec
             if res is not None:
                 results[(scenario, REFERENCE)] = res
-        tasks = [(s, t, seed, perception, refs[s], shadows[s].get(t), keep, record)
+        tasks = [(s, t, seed, perception, refs[s], shadows[s].get(t), keep, record, vehicle)
                  for s in scenarios for t in trackers if t != REFERENCE]
         for scenario, tracker, rec, res in ex.map(_tracker_task, tasks, lambda i, out: tick(f"{out[0]} / {out[1]}")):
             records[(scenario, tracker)] = rec
