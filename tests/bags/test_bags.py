@@ -332,7 +332,9 @@ def test_other_topic_names_a_crashed_drive_and_two_roads_of_one_name(tmp_path):
     found = replay(tmp_path / "theirs", ["pp-gps"])  # each input found by its type (GNSS: /gnss/fix by our name)
     assert found.inputs == {"wheel": "/vehicle/status/velocity (type)", "steering": "/vehicle/steering_cmd (name)",
                             "fix": "/gnss/fix (name)", "imu": "/sensing/imu (type)"}  # (/imu/rpy by name only)
-    assert np.isfinite(found.traces["pp-gps"].steer[10:]).all() and found.rmse_steer_deg("pp-gps") < 1.0
+    assert np.isfinite(found.traces["pp-gps"].steer[10:]).all() and found.rmse_steer_deg("pp-gps") < 0.01
+    enu = replay(tmp_path / "theirs", ["pp-gps"], choose={"nmea": "/sensing/gnss/nmea"})  # the ENU Imu to the grid
+    assert enu.inputs["imu"] == "/sensing/imu (type)" and enu.rmse_steer_deg("pp-gps") < 1e-6  # (6e-9 deg)
     assert replay(tmp_path / "theirs", ["pp-gps"], topics=theirs).rmse_steer_deg("pp-gps") == 0.0
     with pytest.raises(BagError, match=r"/sensing/imu \(nmea\) is sensor_msgs/msg/Imu"):
         replay(tmp_path / "theirs", ["pp-gps"], topics=dataclasses.replace(theirs, nmea="/sensing/imu"))
