@@ -383,16 +383,19 @@ def maps_from_track(
     marking: Annotated[str, typer.Option(help="paint of the lane's lines (the track does not say): dashed | solid | "
                                          "none")] = "dashed",
     topic: Annotated[str | None, typer.Option(help="the bag's fix topic, where it has several")] = None,
+    extend: Annotated[float, typer.Option(help="run the lane on this far [m] past the drive's ends (a tracker's "
+                                          "look-ahead)")] = 30.0,
 ) -> None:
     """Draw a Lanelet2 lane along a recorded drive's fixes, smoothed (teach the path once, track it
     again): a map with one route, for sim, replay and maps info (maps/from_track.py)."""
     from hybridtrack.maps.from_track import from_track
 
-    lane, (first, last) = from_track(log, out, width, smoothing, marking, topic)
+    lane, (first, last) = from_track(log, out, width, smoothing, marking, topic, extend)
     hd = lane.hdmap
     radius = f"{1.0 / lane.max_curvature:.0f} m" if lane.max_curvature > 0 else "none"
-    console.print(f"{out}: a {lane.width_m:g} m lane along {hd.length:.1f} m of {escape(str(log))} ({lane.fixes} "
-                  f"fixes over {lane.duration_s:.1f} s, {lane.kept} kept), UTM zone {hd.utm_zone}; route "
+    console.print(f"{out}: a {lane.width_m:g} m lane along {lane.last_fix_s - lane.first_fix_s:.1f} m of "
+                  f"{escape(str(log))} ({lane.fixes} fixes over {lane.duration_s:.1f} s, {lane.kept} kept) and "
+                  f"{lane.extend_m:g} m on past either end, {hd.length:.1f} m in all, UTM zone {hd.utm_zone}; route "
                   f"{first}:{last}, the map's one (--route may be left out)", highlight=False)
     console.print(f"smoothing (cutoff {lane.cutoff_m:g} m) moved the fixes by at most {100 * lane.moved_max_m:.1f} cm "
                   f"(at s = {lane.moved_max_at_m:.1f} m), RMS {100 * lane.moved_rms_m:.2f} cm; tightest radius "
