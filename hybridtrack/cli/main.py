@@ -417,6 +417,9 @@ def import_comma2k19(
                                        "receiver's fixes; the IMU a gyro alone)")] = "laika",
     style: Annotated[str, typer.Option(help="standard (ROS types, wheel speed a TwistStamped) | autoware "
                                        "(Autoware's topic names and VelocityReport)")] = "standard",
+    vehicle: Annotated[str, typer.Option(help="the car, whose steering ratio turns the steering-wheel angle into "
+                                         "the road-wheel angle: a shipped name or a vehicle file")
+                       ] = "toyota-rav4-2017",
 ) -> None:
     """Write a comma2k19 segment (its processed logs) as a ROS 2 bag in standard types on a UTC
     clock, as another stack records a drive (bags/comma2k19.py)."""
@@ -424,8 +427,8 @@ def import_comma2k19(
 
     from hybridtrack.bags.comma2k19 import import_segment
 
-    rep = import_segment(segment, out, poses, style)
-    table = Table(title=f"{out}: comma2k19 segment, poses {rep.poses}, style {rep.style}")
+    rep = import_segment(segment, out, poses, style, vehicle)
+    table = Table(title=f"{out}: comma2k19 segment, poses {rep.poses}, style {rep.style}, vehicle {rep.vehicle}")
     for col in ("topic", "type", "messages"):
         table.add_column(col)
     for name, (kind, n) in rep.topics.items():
