@@ -330,6 +330,14 @@ def maps_info(
     console.print(f"{osm}: {len(layer)} lanelets ({passable} a vehicle may use), "
                   f"{len(m.lmap.regulatoryElementLayer)} regulatory elements, frame {m.frame}, UTM zone "
                   f"{m.utm_zone}; loaded in {t_load:.2f} s")
+    if route is None:  # where routes start and end, to choose --route from (or the one route)
+        from hybridtrack.errors import MapError
+
+        try:
+            first, last = m.single_route()
+            console.print(f"its one route: {first}:{last} (--route may be left out)")
+        except MapError as exc:
+            console.print(f"[dim]{escape(str(exc))}[/dim]")
     if route is not None:
         def bad(problem: str):
             raise HybridtrackError(f"--route: {problem}")

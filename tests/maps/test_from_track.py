@@ -146,6 +146,12 @@ def test_the_route_may_be_left_out_where_the_map_has_one(tmp_path):
     _, (first, last) = from_track(_nmea_log(tmp_path / "drive.nmea", t, x, y), tmp_path / "lane.osm")
     sc = _map_scenario(None, tmp_path / "lane.osm", None)
     assert sc.map_ref["route"] == [first, last]
+    from typer.testing import CliRunner
+
+    from hybridtrack.cli.main import app
+
+    res = CliRunner().invoke(app, ["maps", "info", str(tmp_path / "lane.osm")])
+    assert res.exit_code == 0 and f"its one route: {first}:{last}" in res.output
     assert sc.hdmap.length == pytest.approx(59.0 + 60.0, abs=0.5)  # the last fix at 59 m, 30 m on at either end
     # an exported scenario with lanes both ways has several routes: they are listed
     export_osm(load_scenario("straight"), tmp_path / "straight.osm")
