@@ -4,7 +4,7 @@ turns each camera frame into a LaneResult (the lane pipeline, behind ENet-SAD fo
 from __future__ import annotations
 
 from hybridtrack.errors import HybridtrackError
-from hybridtrack.lanes.pipeline import LaneProcessor, LaneResult
+from hybridtrack.lanes.pipeline import LaneImageError, LaneProcessor, LaneResult
 from hybridtrack.sensors.camera import CameraModel
 
 PERCEPTIONS = ("oracle", "enet")
@@ -34,7 +34,14 @@ def make_frame_pipeline(vehicle, perception: str = "oracle"):
         run_enet.segmenter = segmenter
         return run_enet
 
+    shape = (cam.height, cam.width)
+
     def run(frame) -> LaneResult:
+        # the simulator's own frames need no value checks, but a recorded frame may come from another camera
+        if frame.labels.shape != shape:
+            h, w = frame.labels.shape[:2]
+            raise LaneImageError(f"a label image of {w} x {h} px, but the camera of {vehicle.name} takes "
+                                 f"{cam.width} x {cam.height} (is it another vehicle's?)")
         return proc.process(frame.labels, stamp=frame.stamp, validate=False)
 
     run.processor = proc
