@@ -93,6 +93,7 @@ class HeadingBias:
         self._ox = self._oy = 0.0
         self._track: list = []  # (stamp, x, y, odometry x, y, slip) of the RTK fixed fixes of this window
         self._fix_t: float | None = None  # [s] stamp of the last fix looked at
+        self._pending = None  # a fix measured after the odometry's last IMU sample, taken once the IMU passes it
 
     def update(self, obs, bank: float = 0.0) -> None:
         """Take this cycle's IMU sample and wheel speed into the odometry and, with a new RTK fixed
@@ -114,10 +115,22 @@ class HeadingBias:
             self._odo.append((imu.stamp, self._ox, self._oy, rear_slip(self.rear_slip_gain, v, imu.yaw_rate, bank)))
             while imu.stamp - self._odo[0][0] > self.p.max_window + 1.0:
                 self._odo.popleft()
+        pending = self._pending
+        if pending is not None and (not self._odo or self._odo[-1][0] >= pending.stamp):
+            self._pending = None  # the IMU has passed it (or restarted: then the odometry refuses it)
+            self._take_fix(pending)
         fix = obs.gnss
         if fix is None or fix.stamp is None or fix.stamp == self._fix_t:
             return
         self._fix_t = fix.stamp
+        odo = self._odo
+        if odo and odo[-1][0] < fix.stamp <= odo[-1][0] + self.p.max_gap:
+            # measured after the last IMU sample (a real stack's receiver and IMU are separate streams; a
+            # fix may arrive before the IMU sample of its instant): laid on the odometry once it gets there
+            if self._pending is not None:
+                self._take_fix(self._pending)  # (it had to wait as well: taken as before, refused if uncovered)
+            self._pending = fix
+            return
         self._take_fix(fix)
 
     def _integrate(self, last, stamp: float, yaw: float, r: float, v: float, bank: float) -> None:
@@ -135,6 +148,7 @@ class HeadingBias:
 
     def _restart(self) -> None:
         self._last = None
+        self._pending = None
         self._odo.clear()
         self._track.clear()
 

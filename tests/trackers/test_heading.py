@@ -19,10 +19,12 @@ SIGMA = 0.013  # [m] per axis, the simulated RTK fixed noise
 
 
 def drive(bias_of_t, duration: float = 20.0, v: float = 10.0, radius: float | None = None, seed: int = 0,
-          tamper=None, estimator: HeadingBias | None = None, t0: float = 0.0) -> HeadingBias:
+          tamper=None, estimator: HeadingBias | None = None, t0: float = 0.0, imu_lag: float = 0.0) -> HeadingBias:
     """The rear axle on a line (east) or a circle (left) at speed v, kinematic (no slip); the
     estimator fed at 20 Hz with the IMU yaw plus ``bias_of_t(t)`` and a 10 Hz RTK fix with noise,
-    ``tamper(t, (x, y), quality)`` -> ((x, y), quality) for faults."""
+    ``tamper(t, (x, y), quality)`` -> ((x, y), quality) for faults; ``imu_lag`` [s]: the IMU sample
+    of each cycle is that long older than the cycle (and than a fix of the cycle), as where receiver
+    and IMU are separate streams."""
     rng = np.random.default_rng(seed)
     est = estimator if estimator is not None else HeadingBias(LEVER, 0.0, 52)
     r = v / radius if radius else 0.0
@@ -40,7 +42,7 @@ def drive(bias_of_t, duration: float = 20.0, v: float = 10.0, radius: float | No
             if tamper is not None:
                 ant, quality = tamper(t, ant, quality)
             fix = GnssFix(0.0, 35.7, 128.4, quality, 0.8, 14, stamp=t, utm=ant)
-        imu = ImuSample(t, yaw + bias_of_t(t), r)
+        imu = ImuSample(t - imu_lag, r * (t - imu_lag) + bias_of_t(t), r)
         est.update(Observation(t=t, speed=v, gnss=fix, imu=imu))
     return est
 
@@ -51,6 +53,15 @@ def test_a_constant_bias_is_learned_on_a_straight():
     assert est.windows >= 8 and est.refused == 0
     assert abs(est.bias - b) < math.radians(0.05)
     assert math.sqrt(est.var) < math.radians(0.05)
+
+
+def test_a_fix_newer_than_the_last_imu_sample_waits_for_the_imu():
+    """A real stack's fix may reach the tracker before the IMU sample of its instant: it is laid on
+    the odometry once the IMU has passed it, not dropped (with every fix dropped nothing is learned)."""
+    b = math.radians(0.2)
+    est = drive(lambda t: b, imu_lag=0.005)
+    assert est.windows >= 8 and est.refused == 0
+    assert abs(est.bias - b) < math.radians(0.05)
 
 
 def test_the_bias_is_learned_on_a_curve_as_on_a_straight():
