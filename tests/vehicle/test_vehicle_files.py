@@ -186,3 +186,21 @@ def test_the_vehicles_command_lists_the_shipped_cars():
     for name in shipped_vehicles():
         assert name in out.output
     assert "16.88" in out.output and "1164 x 874 px, f 910.0/910.0 px" in out.output
+
+
+def test_the_vehicle_reaches_rays_workers_and_they_drive_it_as_the_local_pool_does():
+    pytest.importorskip("ray", reason="Ray is not installed (pip install 'hybridtrack[ray]')")
+    from hybridtrack.campaign.faults import run_faults
+
+    rav = load_vehicle(RAV4)
+    timing = {"step_time_us_median", "perception_ms_median"}
+
+    def runs(executor: str, vehicle) -> list[dict]:
+        out = run_faults(["straight"], ["pp-gps"], runs=2, seed=3, executor=executor, workers=2, vehicle=vehicle)
+        return [{k: v for k, v in r.items() if k not in timing} for r in out["runs"]]
+
+    on_ray = runs("ray", rav)
+    assert on_ray == runs("local", rav)
+    assert [r["vehicle"] for r in on_ray] == [RAV4, RAV4] and all(rav.source in r["replay"] for r in on_ray)
+    ioniq = runs("local", IONIQ_ELECTRIC_2020)
+    assert [r["rms_cross_track_m"] for r in on_ray] != [r["rms_cross_track_m"] for r in ioniq]
