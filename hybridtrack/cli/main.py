@@ -396,7 +396,7 @@ def maps_from_track(
 ) -> None:
     """Draw a Lanelet2 lane along a recorded drive's fixes, smoothed (teach the path once, track it
     again): a map with one route, for sim, replay and maps info (maps/from_track.py)."""
-    from hybridtrack.maps.from_track import from_track
+    from hybridtrack.bags.track import from_track
 
     lane, (first, last) = from_track(log, out, width, smoothing, marking, topic, extend)
     hd = lane.hdmap

@@ -1,7 +1,7 @@
 """A Lanelet2 lane along a recorded drive: teach the path once, track it again.
 
-``lane_from_track`` reads the positions a drive carries (``read_track``: a ROS 2 bag's
-``sensor_msgs/NavSatFix`` or ``nmea_msgs/Sentence`` messages, or a plain NMEA log), projects them
+``lane_from_track`` takes the positions a drive carries (``bags.track.read_track`` reads them from a
+ROS 2 bag's ``sensor_msgs/NavSatFix`` or ``nmea_msgs/Sentence`` messages, or a plain NMEA log), projects them
 into the UTM zone of the first fix (``geo.wgs84_to_utm``), smooths them into a centre line and
 writes a lane of width W around it as Lanelet2 OSM (``maps.lanelet.export_hdmap``, the writer of
 ``maps export``), which ``maps info``, ``sim --map`` and ``replay --map`` load like any map. The
@@ -66,7 +66,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
@@ -83,9 +82,6 @@ DEFAULT_WIDTH_M = 3.5  # [m] lane width
 MIN_SPEED_KMH = 5.0  # [km/h] the lanelets' speed at least
 MAX_SPEED_KMH = 160.0  # [km/h] and at most (the map loader's range)
 MARKINGS = ("dashed", "solid", "none")
-NAVSATFIX, SENTENCE = "sensor_msgs/msg/NavSatFix", "nmea_msgs/msg/Sentence"
-
-
 class TrackError(HybridtrackError):
     """A recorded track a lane cannot be drawn along (names the file and where on the track)."""
 
@@ -124,104 +120,6 @@ class TrackLane:
 def _where(track: Track, k: int) -> str:
     return (f"fix {k} (t = {track.t[k] - track.t[0]:.2f} s from the first, at {track.lat[k]:.7f}, "
             f"{track.lon[k]:.7f})")
-
-
-# --- reading ---
-
-def read_track(path: str | Path, topic: str | None = None) -> Track:
-    """The fixes of a bag (a folder or .mcap/.db3: its one NavSatFix topic, else its one NMEA topic;
-    ``topic`` picks among several) or of a plain NMEA log."""
-    p = Path(path)
-    if not p.exists():
-        raise TrackError(f"{path}: no such file or folder")
-    if p.is_file() and p.suffix not in (".mcap", ".db3"):
-        if topic is not None:
-            raise TrackError(f"{path} is an NMEA log: it has no topics (--topic)")
-        try:
-            lines = p.read_text(encoding="ascii", errors="replace").splitlines()
-        except OSError as exc:
-            raise TrackError(f"NMEA log {path}: cannot be read ({exc.strerror})") from exc
-        return _nmea_track(str(p), lines)
-    return _bag_track(p, topic)
-
-
-def _nmea_track(source: str, lines) -> Track:
-    from hybridtrack.sensors.nmea import NmeaReader
-
-    reader = NmeaReader()
-    t, lat, lon = [], [], []
-    no_fix = 0
-    day, last = 0.0, None
-    for line in lines:
-        fix = reader.feed(line)
-        if fix is None:
-            continue
-        if last is not None and fix.time_of_day < last - 43200.0:
-            day += 86400.0  # past midnight
-        last = fix.time_of_day
-        if not fix.has_position:
-            no_fix += 1
-            continue
-        t.append(fix.time_of_day + day)
-        lat.append(fix.lat)
-        lon.append(fix.lon)
-    skipped = {}
-    if no_fix:
-        skipped["fixes without a position (GGA quality 0)"] = no_fix
-    if reader.rejected:
-        skipped[f"NMEA lines rejected (last: {reader.last_error})"] = reader.rejected
-    return Track(source, np.array(t, dtype=float), np.array(lat, dtype=float), np.array(lon, dtype=float), skipped)
-
-
-def _bag_track(path: Path, topic: str | None) -> Track:
-    try:
-        from rosbags.highlevel import AnyReader
-    except ImportError as exc:
-        raise TrackError("ROS 2 bags need the rosbags package: pip install 'hybridtrack[bags]'") from exc
-    from hybridtrack.bags.messages import typestore
-
-    try:
-        with AnyReader([path], default_typestore=typestore()) as reader:
-            types = {c.topic: c.msgtype for c in reader.connections}
-            if topic is not None:
-                if topic not in types:
-                    raise TrackError(f"bag {path} has no topic {topic}; its topics: {', '.join(sorted(types))}")
-                if types[topic] not in (NAVSATFIX, SENTENCE):
-                    raise TrackError(f"bag {path}: {topic} is {types[topic]}, not {NAVSATFIX} or {SENTENCE}")
-                chosen = topic
-            else:
-                chosen = _one_topic(path, types)
-            conns = [c for c in reader.connections if c.topic == chosen]
-            msgs = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages(connections=conns)]
-    except TrackError:
-        raise
-    except Exception as exc:  # noqa: BLE001 - rosbags' errors for a truncated or foreign file vary
-        raise TrackError(f"bag {path}: cannot be read ({type(exc).__name__}: {exc})") from exc
-    source = f"bag {path}, topic {chosen}"
-    if types[chosen] == SENTENCE:
-        return _nmea_track(source, [m.sentence for m in msgs])
-    t, lat, lon = [], [], []
-    no_fix = 0
-    for m in msgs:
-        ok = m.status.status >= 0 and math.isfinite(m.latitude) and math.isfinite(m.longitude)
-        if not ok:
-            no_fix += 1
-            continue
-        t.append(m.header.stamp.sec + m.header.stamp.nanosec * 1e-9)
-        lat.append(m.latitude)
-        lon.append(m.longitude)
-    skipped = {"fixes without a position (status NO_FIX or not finite)": no_fix} if no_fix else {}
-    return Track(source, np.array(t, dtype=float), np.array(lat, dtype=float), np.array(lon, dtype=float), skipped)
-
-
-def _one_topic(path: Path, types: dict[str, str]) -> str:
-    for kind in (NAVSATFIX, SENTENCE):
-        found = sorted(t for t, k in types.items() if k == kind)
-        if len(found) == 1:
-            return found[0]
-        if len(found) > 1:
-            raise TrackError(f"bag {path} has {len(found)} {kind} topics ({', '.join(found)}): choose one with --topic")
-    raise TrackError(f"bag {path} has no {NAVSATFIX} or {SENTENCE} topic; its topics: {', '.join(sorted(types))}")
 
 
 # --- checking ---
@@ -444,18 +342,5 @@ def lane_from_track(track: Track, width_m: float = DEFAULT_WIDTH_M, cutoff_m: fl
                      extend_m=extend_m, first_fix_s=float(station[0]), last_fix_s=float(station[-1]))
 
 
-def from_track(path: str | Path, out: str | Path, width_m: float = DEFAULT_WIDTH_M, cutoff_m: float = CUTOFF_M,
-               marking: str = "dashed", topic: str | None = None,
-               extend_m: float = EXTEND_M) -> tuple[TrackLane, tuple[int, int]]:
-    """Read the track of ``path``, draw its lane and write it as Lanelet2 OSM to ``out``; the lane
-    and its route (the first and last lanelet ids)."""
-    from hybridtrack.maps.lanelet import export_hdmap
-
-    track = read_track(path, topic)
-    lane = lane_from_track(track, width_m, cutoff_m, marking, extend_m)
-    first_last = export_hdmap(lane.hdmap, f"{Path(str(path)).name} (from-track)", out)
-    return lane, first_last
-
-
-__all__ = ["CUTOFF_M", "DEFAULT_WIDTH_M", "MARKINGS", "Track", "TrackError", "TrackLane", "check_track", "from_track",
-           "lane_from_track", "read_track", "smooth_centre_line"]
+__all__ = ["CUTOFF_M", "DEFAULT_WIDTH_M", "MARKINGS", "Track", "TrackError", "TrackLane", "check_track",
+           "lane_from_track", "smooth_centre_line"]

@@ -10,9 +10,10 @@ import pytest
 
 pytest.importorskip("lanelet2", reason="Lanelet2 maps need the maps extra (pip install 'hybridtrack[maps]')")
 
+from hybridtrack.bags.track import from_track, read_track  # noqa: E402
 from hybridtrack.errors import MapError  # noqa: E402
 from hybridtrack.geo import utm_to_wgs84  # noqa: E402
-from hybridtrack.maps.from_track import Track, TrackError, from_track, lane_from_track, read_track  # noqa: E402
+from hybridtrack.maps.from_track import Track, TrackError, lane_from_track  # noqa: E402
 from hybridtrack.maps.lanelet import export_osm, load_lanelet_map, route_hdmap  # noqa: E402
 from hybridtrack.maps.scenario import load_scenario  # noqa: E402
 from hybridtrack.sensors.nmea import format_gga  # noqa: E402
