@@ -99,6 +99,7 @@ class ReplayResult:
     curvature_steer: np.ndarray = field(default_factory=lambda: np.zeros(0))  # [rad] the map's, per instant (nan)
     curvature_missing: str | None = None  # why there is no curvature baseline at all
     time_origin_ns: int = 0  # [ns] the ROS time of replay's t = 0 (0 for a simulator bag: its own clock)
+    vehicle: str = ""  # the vehicle's name (--vehicle)
 
     def _cycles(self, name: str):
         """A tracker's cycles with a command and a driven steering before them: (commands,
@@ -155,7 +156,8 @@ class ReplayResult:
         return None
 
     def as_dict(self) -> dict:
-        out = {"bag": self.bag, "scenario": self.scenario, "ticks": self.ticks, "topics_found": self.topics,
+        out = {"bag": self.bag, "scenario": self.scenario, "vehicle": self.vehicle, "ticks": self.ticks,
+               "topics_found": self.topics,
                "inputs": self.inputs, "counts": self.counts, "errors": self.errors, "not_run": self.not_run,
                "notes": self.notes, "driven_steering": bool(len(self.driven[0])),
                "curvature_baseline_missing": self.curvature_missing, "time_origin_ns": self.time_origin_ns,
@@ -350,7 +352,7 @@ def _replay(bag: str | Path, trackers: list[str] | None, scenario, perception: s
         ticks=drive.ticks, traces=drive.traces, driven=(np.asarray(drive.driven_t), np.asarray(drive.driven_s)),
         switches={n: [sw for sw in getattr(t, "switches", []) if sw["from"] is not None]
                   for n, t in run.items() if hasattr(t, "switches")},
-        counts=drive.counts, errors=drive.errors, not_run=not_run, notes=notes,
+        counts=drive.counts, errors=drive.errors, not_run=not_run, notes=notes, vehicle=vehicle.name,
         inputs={k: f"{inputs.topics[k]} ({inputs.found_by[k]})" for k in keys if k in inputs.topics},
         tick_t=np.asarray(drive.tick_t), curvature_steer=np.asarray(drive.curvature),
         curvature_missing=None if hdmap is not None else "no map (--scenario or --map)",

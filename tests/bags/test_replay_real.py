@@ -198,6 +198,7 @@ def test_another_stacks_bag_replays_without_topic_options(tmp_path, drive):
                               "steering": "/vehicle/status/steering_status (type)",
                               "fix": "/sensing/gnss/fix (type)", "imu": "/sensing/imu/imu_data (type)"}
         assert res.ticks == 400 and not res.not_run and not res.errors
+        assert res.as_dict()["vehicle"] == "ioniq-electric-2020"  # (the default: no --vehicle)
         for name in ("pp-gps", "stanley-gps"):
             steer = np.asarray(res.traces[name].steer)
             assert np.isfinite(steer[5:]).all()  # a command on every cycle once the first fix is in
