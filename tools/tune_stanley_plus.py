@@ -1,6 +1,7 @@
 """Repeatable tuning of ``stanley-plus`` on generated roads nobody reports on (road seeds below 1000).
 
-    python tools/tune_stanley_plus.py TUNING_ROADS {gains,preview,gains-with-preview,lateral,swing,rtk} [--every K]
+    python tools/tune_stanley_plus.py TUNING_ROADS {gains,preview,gains-with-preview,lateral,swing,rtk,damping}
+        [--every K]
         [--json PATH]
 
 TUNING_ROADS: a folder of generated roads (docs/observer.md: ``roads generate --seed 0`` with
@@ -23,7 +24,9 @@ that bound where none is within it). ``swing`` tries the preview that shrinks to
 or 0.5 s. ``rtk`` tries a stiffer cross-track gain while the fix is RTK fixed
 (``StanleyPlusParams.k_rtk``; ``k`` otherwise; every drive of ``stanley-plus`` that fails on the
 tuning roads fails with the fix not RTK fixed in the 3 s before), each without and with the
-softening at walking pace (``walking_gain``). The stages before it tune the one gain k on
+softening at walking pace (``walking_gain``). ``damping`` tries the heading error's weight that holds
+the lateral loop's damping ratio at speed (``StanleyPlusParams.damping``, None: Hoffmann's weight 1),
+each on the defaults and on ``ONE_GAIN`` (the hybrid's Stanley row). The stages before it tune the one gain k on
 ``ONE_GAIN`` (no ``k_rtk``, no ``walking_gain``), as they were run.
 """
 
@@ -48,12 +51,14 @@ PREVIEW = ("preview", "window")
 LATERAL = ("k", "k_yaw")
 SWING = ("swing_preview", "preview")
 RTK = ("k_rtk", "walking_gain")
+DAMPING = ("k_rtk", "damping")
 LATERAL_BOUND = 1.1  # issue 16: RMSE lateral at most 1.1 x stanley-gps's
 
 
 def _one(**change) -> StanleyPlusParams:
-    """The stages before ``rtk`` tune the one gain k (the hybrid's row still runs on it): ONE_GAIN changed."""
-    return replace(ONE_GAIN, **change)
+    """The stages before ``rtk`` tune the one gain k (the hybrid's row still runs on it): ONE_GAIN changed,
+    without the damping, as they were run."""
+    return replace(ONE_GAIN, **{"damping": None, **change})
 
 
 def _gains(preview: float | None) -> list[StanleyPlusParams]:
@@ -68,7 +73,10 @@ GRIDS = {  # stage: (its candidates, the columns that tell them apart)
     "gains-with-preview": (_gains(ONE_GAIN.preview), GAINS),  # the gains again, the preview on
     "lateral": ([_one(k=k, k_yaw=ky) for k in (0.3, 0.5, 0.7, 1.0) for ky in (0.05, 0.1)], LATERAL),
     "swing": ([_one(swing_preview=sw, preview=pv) for sw in (False, True) for pv in (0.35, 0.5)], SWING),
-    "rtk": ([StanleyPlusParams(k_rtk=k, walking_gain=w) for w in (None, 0.19) for k in (None, 0.5, 0.7, 1.0)], RTK),
+    "rtk": ([StanleyPlusParams(k_rtk=k, walking_gain=w, damping=None) for w in (None, 0.19)
+             for k in (None, 0.5, 0.7, 1.0)], RTK),
+    "damping": ([replace(base, damping=z) for base in (StanleyPlusParams(damping=None), ONE_GAIN)
+                 for z in (None, 0.5, 0.7, 1.0)], DAMPING),
 }
 
 
@@ -130,6 +138,12 @@ def main() -> None:
                                          -rows[i]["mean_rmse_steer_deg_common"]))
     else:
         best = max(order, key=lambda i: (rows[i]["completed"], -rows[i]["mean_rmse_steer_deg_common"]))
+    # the damping stage picks within each base (its first column): the defaults' and ONE_GAIN's own
+    groups = {rows[i]["params"][columns[0]] for i in order} if args.variant == "damping" else {None}
+    picks = {max((i for i in order if g is None or rows[i]["params"][columns[0]] == g),
+                 key=lambda i: (rows[i]["completed"], -rows[i]["mean_rmse_steer_deg_common"])) for g in groups}
+    if not lateral:
+        best = max(picks, key=lambda i: (rows[i]["completed"], -rows[i]["mean_rmse_steer_deg_common"]))
     print(f"{len(files)} roads, {len(common)} completed by every candidate" + (" and stanley-gps" if lateral else ""))
     done = "drives completed" + (" (of stanley-gps's)" if lateral else "")
     print("| " + " | ".join(columns) + f" | {done} | mean RMSE(steer) where all complete [deg] "
@@ -140,7 +154,7 @@ def main() -> None:
               f"| {base['mean_rmse_lateral_m_common']:.4f} (bound {bound:.4f}) |")
     for i, row in enumerate(rows):
         p = row["params"]
-        mark = "**" if i == best else ""
+        mark = "**" if i == best or i in picks and not lateral else ""
         cells = [f"{mark}{p[columns[0]]}{mark}"] + [str(p[c]) for c in columns[1:]]
         of = f" ({row['completed_of_stanley']})" if lateral else ""
         print(f"| {' | '.join(cells)} | {row['completed']}{of} | {row['mean_rmse_steer_deg_common']:.4f} "

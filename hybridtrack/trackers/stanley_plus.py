@@ -4,6 +4,8 @@ American Control Conference 2007), on the GPS path.
 
     delta = psi_e + atan(k e / (k_soft + v)) + (K_us + g_r) v^2 kappa - k_yaw (r - v kappa)
 
+(with the rear axle's share of psi_e weighed at speed, ``damping`` below)
+
 at the pose predicted ``delay`` ahead (the actuator's dead time and lag), where
 
 - psi_e, e: heading error and cross-track error of the front axle (as ``stanley-gps``); with the
@@ -38,6 +40,22 @@ while the fix is RTK fixed (its position good to 1-2 cm; k = 0.3/s stays for RTK
 where every drive the tuning roads saw lost was lost), with the softening k_soft at least
 k / walking_gain: at walking pace the term steers at most 0.19 rad per metre of error whatever k
 is (a stiffer gain is for speed; in the real maps' tight turns at 1-2 m/s it swung the steering).
+
+The heading error's weight at speed (``damping``): with the rear axle's heading error psi and the
+front axle's cross-track error e + L psi, the kinematic lateral loop of the rear axle's offset e is
+
+    e'' + (v k_psi / L + k) e' + (v k / L) e = 0,   omega^2 = v k / L,   zeta = (v k_psi / L + k) / (2 omega)
+
+With Hoffmann's weight k_psi = 1 it is critically damped at v = k L and ever more overdamped above:
+at 100 km/h the car's heading answers the steering in L / v = 0.1 s, so any error of the IMU's yaw
+(an INS's slow wander of 0.1 deg, which no fix can tell from the car's heading inside a window) is
+steered one to one. While the fix is RTK fixed, ``damping`` weighs the heading error
+k_psi = min(1, 2 zeta sqrt(k L / v)), which keeps the loop's damping ratio at zeta + k / (2 omega), at
+least zeta, and leaves the weight 1 below v = 4 zeta^2 k L (5 km/h for zeta = 0.5 with k_rtk on the
+Ioniq); the kinematic feedforward and the cross-track term keep their weights, so a curve is held as
+before. With RTK float or worse the weight stays 1: the position then wanders by decimetres, and the
+heading is the better of the two to steer on. zeta = 0.5 (``ONE_GAIN``, the hybrid's row: 1.0) is the
+choice of ``tools/tune_stanley_plus.py``'s damping stage on the tuning roads (docs/trackers.md).
 
 Its pose (beyond ``stanley-gps``'s, ``LOCALIZATION``): the IMU yaw carried on to the cycle's time
 with the yaw rate (a sample 10 ms old lags 0.09 deg in a 53 m curve at 30 km/h) and without the
@@ -81,6 +99,8 @@ class StanleyPlusParams:
     window: float = 0.2  # [s] the kinematic feedforward averaged over this time, centred on the preview
     swing_preview: bool = False  # the preview shrinks to the steering's delay plus the time its rate limit needs
     # for the swing ahead (``preview`` at most): a clothoid's slow ramp is met late, a roundabout's step early
+    damping: float | None = 0.5  # [-] while the fix is RTK fixed, the lateral loop's damping ratio held at least at
+    # zeta at speed: the rear axle's heading error weighed k_psi = min(1, 2 zeta sqrt(k L / v)) (None: 1, Hoffmann's)
     step: float = 0.1  # [m] resampling of the map points
 
     def __post_init__(self):
@@ -89,7 +109,8 @@ class StanleyPlusParams:
             if value is not None and not (math.isfinite(value) and value >= 0.0):
                 raise ValueError(f"StanleyPlusParams.{name} is a time of at least 0 s, not {value}")
         for name, what in (("k", "a gain of at least 0 /s"), ("k_rtk", "a gain of at least 0 /s"),
-                           ("k_soft", "a speed above 0 m/s"), ("walking_gain", "a gain above 0 rad/m")):
+                           ("k_soft", "a speed above 0 m/s"), ("walking_gain", "a gain above 0 rad/m"),
+                           ("damping", "a damping ratio above 0")):
             value = getattr(self, name)
             if value is not None and not (math.isfinite(value) and (value >= 0.0 if name in ("k", "k_rtk")
                                                                     else value > 0.0)):
@@ -98,8 +119,8 @@ class StanleyPlusParams:
 
 STANLEY_PLUS = StanleyPlusParams()
 # k at every fix quality: the hybrid's Stanley row, whose fault and road campaigns ran with it (k_rtk is not yet
-# tried there: docs/trackers.md)
-ONE_GAIN = StanleyPlusParams(k_rtk=None, walking_gain=None)
+# tried there: docs/trackers.md), with its own damping (tools/tune_stanley_plus.py's damping stage)
+ONE_GAIN = StanleyPlusParams(k_rtk=None, walking_gain=None, damping=1.0)
 LOCALIZATION = LocalizationParams(yaw_to_now=True, heading=HEADING)
 
 
@@ -202,6 +223,10 @@ class StanleyPlusGps(MapFollower):
                 if preview < p.preview:
                     kin = self._kin_mean(s_r + speed * preview, half)
             delta += kin - implicit
+            if rtk and p.damping is not None and speed > 0.0:  # the rear axle's heading error, weighed for damping
+                k_psi = 2.0 * p.damping * math.sqrt(k * L / speed)
+                if k_psi < 1.0:
+                    delta += (k_psi - 1.0) * wrap_angle(float(hd.route.yaw[hd.index(s_r)]) - yaw_p)
         lim = veh.max_steer
         self._steer = lim if delta > lim else -lim if delta < -lim else delta
         return self._steer

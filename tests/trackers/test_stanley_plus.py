@@ -189,9 +189,9 @@ def test_at_walking_pace_the_cross_track_term_steers_at_most_walking_gain_per_me
 
 def test_the_hybrids_stanley_row(circle):
     assert IMPROVED.stanley == "stanley-plus" and PAPER.stanley == "stanley-gps"
-    # one gain, k, as its campaigns ran: the stanley-plus of before k_rtk and walking_gain
+    # one gain, k, as its campaigns ran (no k_rtk, no walking_gain), with its own damping
     assert Hybrid(CAR, circle.hdmap).trackers["stanley-gps"].p == ONE_GAIN
-    assert replace(STANLEY_PLUS, k_rtk=None, walking_gain=None) == ONE_GAIN
+    assert replace(STANLEY_PLUS, k_rtk=None, walking_gain=None, damping=1.0) == ONE_GAIN
     assert isinstance(Hybrid(CAR, circle.hdmap).trackers["stanley-gps"], StanleyPlusGps)
     assert not isinstance(Hybrid(CAR, circle.hdmap, PAPER).trackers["stanley-gps"], StanleyPlusGps)
     with pytest.raises(HybridtrackError, match="stanley-gps or stanley-plus"):
@@ -223,3 +223,37 @@ def test_the_swing_preview_meets_a_slow_ramp_late_and_a_step_as_early_as_the_fix
                                        {"type": "straight", "length": 40}], kmh=15).hdmap
     s = 40.0 + radius * math.radians(60) - 1.0
     assert steer(reversal, s, -v / radius, swing_preview=True) == steer(reversal, s, -v / radius)
+
+
+@pytest.mark.parametrize("speed_kmh", [10.0, 20.0, 60.0, 100.0])
+def test_the_heading_error_is_weighed_to_hold_the_damping_at_speed(circle, speed_kmh):
+    """With ``damping`` the rear axle's heading error steers with the weight k_psi = min(1, 2 zeta
+    sqrt(k L / v)), which holds the kinematic lateral loop e'' + (v k_psi / L + k) e' + (v k / L) e = 0 at a
+    damping ratio of at least zeta; below 4 zeta^2 k L, Hoffmann's weight 1 stays."""
+    hd = circle.hdmap
+    v = speed_kmh / 3.6
+    s = 30.0  # on the straight run-in
+    rows, lo, x, y, yaw = _on_circle(hd, s)
+    base = StanleyPlusParams(k_yaw=0.0, delay=0.0, feedforward=False, preview=0.35, damping=None)
+    zeta = 0.7
+    hoffmann = StanleyPlusGps(CAR, hd, base)
+    damped = StanleyPlusGps(CAR, hd, replace(base, damping=zeta))
+    err = math.radians(0.1)  # the car turned 0.1 deg left of the path, on it
+    h = hoffmann.steer_window(rows, lo, lo + 30, x, y, yaw + err, v, 0.0, s, rtk=True)
+    d = damped.steer_window(rows, lo, lo + 30, x, y, yaw + err, v, 0.0, s, rtk=True)
+    k = base.k_rtk
+    k_psi = min(1.0, 2.0 * zeta * math.sqrt(k * CAR.wheelbase / v))
+    assert d - h == pytest.approx((k_psi - 1.0) * -err, abs=1e-9)  # only the heading term's weight differs
+    if speed_kmh >= 60.0:
+        assert k_psi < 0.6  # at highway speed a heading error steers at most 0.6 x as hard
+    if speed_kmh <= 10.0:
+        assert d == h  # at walking and parking pace the weight is Hoffmann's
+    on_path = damped.steer_window(rows, lo, lo + 30, x, y, yaw, v, 0.0, s, rtk=True)
+    assert on_path == pytest.approx(hoffmann.steer_window(rows, lo, lo + 30, x, y, yaw, v, 0.0, s, rtk=True))
+
+
+def test_damping_is_a_positive_ratio():
+    with pytest.raises(ValueError, match="damping"):
+        StanleyPlusParams(damping=0.0)
+    with pytest.raises(ValueError, match="damping"):
+        StanleyPlusParams(damping=math.nan)
