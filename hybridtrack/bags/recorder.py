@@ -51,11 +51,13 @@ from hybridtrack.errors import HybridtrackError
 from hybridtrack.geo import grid_to_true_yaw
 from hybridtrack.maps.geometry import SAMPLE_SPACING
 from hybridtrack.sensors.camera import CameraModel
-from hybridtrack.sensors.gnss import ConvergenceGrid
+from hybridtrack.sensors.gnss import ConvergenceGrid, sim_time_of
 from hybridtrack.vehicle.models import Idx
 
 JPEG = [cv2.IMWRITE_JPEG_QUALITY, 92]  # a camera image (perception enet): lossy, as camera drivers send it
 POSE_EVERY = 0.05  # [s] truth and tf: 20 Hz
+# [m] a NavSatFix's horizontal sigma per unit of HDOP, by GGA quality: nmea_navsat_driver's defaults (epe_quality*)
+NAVSAT_EPE = {1: 4.0, 2: 0.1, 4: 0.02, 5: 4.0}
 GPS_PATH_EVERY = 0.5  # [s] the map's path ahead: 2 Hz
 CAMERA_INFO_EVERY = 1.0  # [s]
 VISION_PATH_EVERY = 0.1  # [s] the lane pipeline's path: at most 10 Hz (every frame's is in the label images)
@@ -415,8 +417,11 @@ class MessageRecorder:
         self._raw(tp.nmea, t, Cdr().header(t, "gnss").string(line))
         if fix is not None and fix.has_position:  # the fix the vehicle's GNSS driver read from it
             code = {0: -1, 1: 0, 2: 1}.get(fix.quality, 2)  # RTK (fixed or float) as GBAS: NavSatStatus has no finer
-            var = (fix.hdop * 1.5) ** 2 if fix.hdop is not None else 0.0
-            self._raw(tp.fix, t, Cdr().header(t, "gnss").scalar("b", code).scalar("H", 1)
+            # as nmea_navsat_driver writes it: stamped when measured, sigma = HDOP x the quality's EPE [m]
+            sigma = fix.hdop * NAVSAT_EPE.get(fix.quality, NAVSAT_EPE[1]) if fix.hdop is not None else 0.0
+            var = sigma * sigma
+            stamp = sim_time_of(fix)  # the receiver's measurement time (its GGA time of day), not the arrival
+            self._raw(tp.fix, t, Cdr().header(stamp, "gnss").scalar("b", code).scalar("H", 1)
                       .floats(fix.lat, fix.lon, 0.0, var, 0.0, 0.0, 0.0, var, 0.0, 0.0, 0.0, 4 * var).scalar("B", 1))
 
     def control(self, t: float, wheel: float, state, commands: dict) -> None:
