@@ -26,7 +26,8 @@ or 0.5 s. ``rtk`` tries a stiffer cross-track gain while the fix is RTK fixed
 tuning roads fails with the fix not RTK fixed in the 3 s before), each without and with the
 softening at walking pace (``walking_gain``). ``damping`` tries the heading error's weight that holds
 the lateral loop's damping ratio at speed (``StanleyPlusParams.damping``, None: Hoffmann's weight 1),
-each on the defaults and on ``ONE_GAIN`` (the hybrid's Stanley row). The stages before it tune the one gain k on
+on the defaults (picked by ``lateral``'s rule, issue 16's bound) and on ``ONE_GAIN`` (the hybrid's
+Stanley row: the most drives, then the smallest RMSE(steer)). The stages before it tune the one gain k on
 ``ONE_GAIN`` (no ``k_rtk``, no ``walking_gain``), as they were run.
 """
 
@@ -34,6 +35,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, replace
 from functools import partial
@@ -118,8 +120,8 @@ def make(vehicle, hdmap, params: StanleyPlusParams | None):
 def main() -> None:
     args, files = tuning_args(__doc__, list(GRIDS))
     grid, columns = GRIDS[args.variant]
-    lateral = args.variant == "lateral"
-    driven = grid + [None] if lateral else grid  # None: stanley-gps, the lateral stage's yardstick
+    lateral = args.variant in ("lateral", "damping")  # stages that weigh issue 16's lateral bound
+    driven = grid + [None] if lateral else grid  # None: stanley-gps, the lateral bound's yardstick
     results = run_grid(files, make, driven)
     common = [r for r in results if all(ok for ok, _, _ in r)]
     rows = []
@@ -128,22 +130,24 @@ def main() -> None:
         rows.append({"params": asdict(params) if params else "stanley-gps", "completed": sum(r[i][0] for r in results),
                      "completed_of_stanley": sum(r[i][0] and r[-1][0] for r in results) if lateral else None,
                      "mean_rmse_steer_deg_common": steer, "mean_rmse_lateral_m_common": lat})
+    base = rows.pop() if lateral else None
+    bound = LATERAL_BOUND * base["mean_rmse_lateral_m_common"] if lateral else math.nan
+
+    def by_lateral(i: int):  # issue 16's rule: stanley-gps's drives, within the bound, then the smoothest
+        r = rows[i]
+        return (r["completed_of_stanley"], r["mean_rmse_lateral_m_common"] <= bound,
+                -max(r["mean_rmse_lateral_m_common"], bound), -r["mean_rmse_steer_deg_common"])
+
+    def by_drives(i: int):  # the most drives, then the smoothest
+        return rows[i]["completed"], -rows[i]["mean_rmse_steer_deg_common"]
+
     order = range(len(grid))
-    if lateral:
-        base = rows.pop()
-        bound = LATERAL_BOUND * base["mean_rmse_lateral_m_common"]
-        best = max(order, key=lambda i: (rows[i]["completed_of_stanley"],
-                                         rows[i]["mean_rmse_lateral_m_common"] <= bound,
-                                         -max(rows[i]["mean_rmse_lateral_m_common"], bound),
-                                         -rows[i]["mean_rmse_steer_deg_common"]))
+    if args.variant == "damping":  # within each base: stanley-plus's by issue 16's rule, the hybrid's row's by drives
+        picks = {max((i for i in order if rows[i]["params"]["k_rtk"] is not None), key=by_lateral),
+                 max((i for i in order if rows[i]["params"]["k_rtk"] is None), key=by_drives)}
     else:
-        best = max(order, key=lambda i: (rows[i]["completed"], -rows[i]["mean_rmse_steer_deg_common"]))
-    # the damping stage picks within each base (its first column): the defaults' and ONE_GAIN's own
-    groups = {rows[i]["params"][columns[0]] for i in order} if args.variant == "damping" else {None}
-    picks = {max((i for i in order if g is None or rows[i]["params"][columns[0]] == g),
-                 key=lambda i: (rows[i]["completed"], -rows[i]["mean_rmse_steer_deg_common"])) for g in groups}
-    if not lateral:
-        best = max(picks, key=lambda i: (rows[i]["completed"], -rows[i]["mean_rmse_steer_deg_common"]))
+        picks = {max(order, key=by_lateral if lateral else by_drives)}
+    best = min(picks)
     print(f"{len(files)} roads, {len(common)} completed by every candidate" + (" and stanley-gps" if lateral else ""))
     done = "drives completed" + (" (of stanley-gps's)" if lateral else "")
     print("| " + " | ".join(columns) + f" | {done} | mean RMSE(steer) where all complete [deg] "
@@ -154,7 +158,7 @@ def main() -> None:
               f"| {base['mean_rmse_lateral_m_common']:.4f} (bound {bound:.4f}) |")
     for i, row in enumerate(rows):
         p = row["params"]
-        mark = "**" if i == best or i in picks and not lateral else ""
+        mark = "**" if i in picks else ""
         cells = [f"{mark}{p[columns[0]]}{mark}"] + [str(p[c]) for c in columns[1:]]
         of = f" ({row['completed_of_stanley']})" if lateral else ""
         print(f"| {' | '.join(cells)} | {row['completed']}{of} | {row['mean_rmse_steer_deg_common']:.4f} "

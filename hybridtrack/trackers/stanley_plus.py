@@ -49,7 +49,8 @@ front axle's cross-track error e + L psi, the kinematic lateral loop of the rear
 With Hoffmann's weight k_psi = 1 it is critically damped at v = k L and ever more overdamped above:
 at 100 km/h the car's heading answers the steering in L / v = 0.1 s, so any error of the IMU's yaw
 (an INS's slow wander of 0.1 deg, which no fix can tell from the car's heading inside a window) is
-steered one to one. While the fix is RTK fixed, ``damping`` weighs the heading error
+steered one to one. While the fix is RTK fixed, ``damping`` weighs the heading error (about its steady
+state on a curve, the rear tyres' slip angle g_r (v^2 kappa - g sin(bank)), which keeps its weight)
 k_psi = min(1, 2 zeta sqrt(k L / v)), which keeps the loop's damping ratio at zeta + k / (2 omega), at
 least zeta, and leaves the weight 1 below v = 4 zeta^2 k L (5 km/h for zeta = 0.5 with k_rtk on the
 Ioniq); the kinematic feedforward and the cross-track term keep their weights, so a curve is held as
@@ -73,7 +74,7 @@ import numpy as np
 
 from hybridtrack.errors import MapError, ObservationError
 from hybridtrack.trackers.base import Observation, SteeringCommand, require_map
-from hybridtrack.trackers.heading import HEADING, rtk_fixed
+from hybridtrack.trackers.heading import HEADING, rear_slip, rtk_fixed
 from hybridtrack.trackers.localization import N_WAYPOINTS, LocalizationParams, MapFollower
 from hybridtrack.trackers.spline import nearest_sample
 from hybridtrack.units import wrap_angle
@@ -157,6 +158,7 @@ class StanleyPlusGps(MapFollower):
             raise MapError(f"{self.name} needs a finite curvature along the map's route")
         self._kin_sum = np.concatenate([[0.0], np.cumsum(kin)])
         self._slip = (vehicle.understeer_gradient + vehicle.rear_slip_gain) if p.feedforward else 0.0
+        self._rear_slip = vehicle.rear_slip_gain
         self._lead = vehicle.steer_dead_time + vehicle.steer_lag  # [s] the shortest swing preview
 
         def gain(k: float) -> tuple[float, float]:  # (k [1/s], its softening [m/s])
@@ -225,8 +227,10 @@ class StanleyPlusGps(MapFollower):
             delta += kin - implicit
             if rtk and p.damping is not None and speed > 0.0:  # the rear axle's heading error, weighed for damping
                 k_psi = 2.0 * p.damping * math.sqrt(k * L / speed)
-                if k_psi < 1.0:
-                    delta += (k_psi - 1.0) * wrap_angle(float(hd.route.yaw[hd.index(s_r)]) - yaw_p)
+                if k_psi < 1.0:  # (about its steady state on the curve: the heading the rear tyres' slip turns in)
+                    i_r = hd.index(s_r)
+                    steady = -rear_slip(self._rear_slip, speed, speed * float(hd.route.kappa[i_r]), float(hd.bank[i_r]))
+                    delta += (k_psi - 1.0) * (wrap_angle(float(hd.route.yaw[i_r]) - yaw_p) - steady)
         lim = veh.max_steer
         self._steer = lim if delta > lim else -lim if delta < -lim else delta
         return self._steer

@@ -257,3 +257,21 @@ def test_damping_is_a_positive_ratio():
         StanleyPlusParams(damping=0.0)
     with pytest.raises(ValueError, match="damping"):
         StanleyPlusParams(damping=math.nan)
+
+
+def test_the_damping_leaves_the_steady_state_on_a_curve_alone(circle):
+    """On the arc the rear axle's heading stands turned in by the rear tyres' slip angle g_r v^2 kappa:
+    that heading error keeps its weight, so the steady-state steering is Hoffmann's."""
+    hd = circle.hdmap
+    v = 60 / 3.6
+    s = 60.0 + RADIUS * math.radians(80)
+    rows, lo, x, y, yaw = _on_circle(hd, s)
+    slip = CAR.rear_slip_gain * v * v / RADIUS
+    base = StanleyPlusParams(k_yaw=0.0, delay=0.0, damping=None)
+    args = (rows, lo, lo + 30, x, y, yaw + slip, v, v / RADIUS, s)
+    hoffmann = StanleyPlusGps(CAR, hd, base).steer_window(*args, rtk=True)
+    damped = StanleyPlusGps(CAR, hd, replace(base, damping=0.5)).steer_window(*args, rtk=True)
+    assert damped == pytest.approx(hoffmann, abs=1e-12)
+    off = (rows, lo, lo + 30, x, y, yaw + slip + math.radians(0.2), v, v / RADIUS, s)  # turned further: weighed
+    assert abs(StanleyPlusGps(CAR, hd, replace(base, damping=0.5)).steer_window(*off, rtk=True) - damped) < \
+        abs(StanleyPlusGps(CAR, hd, base).steer_window(*off, rtk=True) - hoffmann)
