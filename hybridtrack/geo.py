@@ -78,6 +78,61 @@ def meridian_convergence_utm(x: float, y: float, zone: int = DEFAULT_UTM_ZONE, n
     return meridian_convergence(float(lat), float(lon), zone, north)
 
 
+class ConvergenceGrid:
+    """The meridian convergence gamma [rad] of a UTM zone at a point (x east, y north) [m]:
+    ``yaw_grid = yaw_true + gamma``.
+
+    pyproj's value (``meridian_convergence_utm``: the inverse projection, then
+    ``Proj.get_factors``) costs about 65 us, too much for every 100 Hz IMU message of a recording
+    (which spends some 40 us a message in all, docs/recording.md), and needless: gamma is smooth
+    in the grid. It is about ``dlambda sin(phi)``, ``dlambda = x' / (N cos(phi))`` with x' the
+    offset from the central meridian, so it is nearly linear in x', and its curvature is mostly
+    the x' y term. Here gamma is pyproj's, exactly, at the corners of square cells of ``cell_m``
+    (each corner computed once, then kept), interpolated bilinearly inside a cell (u, v the
+    point's fractions of the cell from its corner (i, j))::
+
+        gamma = (1-u)(1-v) g(i,j) + u(1-v) g(i+1,j) + (1-u)v g(i,j+1) + uv g(i+1,j+1)
+
+    exact for 1, x, y and x y, and off by at most ``cell_m^2 / 8 (|g_xx| + |g_yy|)`` otherwise:
+    measured at most 1.2e-9 rad with 1 km cells (60 N at a zone's edge, gamma -3.03 deg; 5e-11
+    rad at the DGIST campus), against 1.7e-4 rad for the 0.01 deg an RMC course is written to. A
+    pure function of the point (not of the order of the calls), so runs stay bit-for-bit
+    deterministic; about 1.5 us a call.
+
+    Examples
+    --------
+    >>> x, y = wgs84_to_utm(35.70, 128.45, 52)
+    >>> gamma = ConvergenceGrid(52)(x, y)
+    >>> round(math.degrees(gamma), 4), abs(gamma - meridian_convergence_utm(x, y, 52)) < 1e-9
+    (-0.321, True)
+    """
+
+    def __init__(self, zone: int, north: bool = DEFAULT_NORTH, cell_m: float = 1000.0):
+        if isinstance(zone, bool) or not (isinstance(zone, int | np.integer) and 1 <= zone <= 60):
+            raise ValueError(f"UTM zone must be an integer 1..60, got {zone!r}")
+        if not (math.isfinite(cell_m) and cell_m > 0.0):
+            raise ValueError(f"convergence grid cell must be a positive length [m], got {cell_m!r}")
+        self.zone, self.north, self.cell_m = int(zone), bool(north), float(cell_m)
+        self._corners: dict[tuple[int, int], float] = {}
+
+    def _corner(self, i: int, j: int) -> float:
+        gamma = self._corners.get((i, j))
+        if gamma is None:
+            gamma = self._corners[(i, j)] = meridian_convergence_utm(i * self.cell_m, j * self.cell_m, self.zone,
+                                                                     self.north)
+        return gamma
+
+    def __call__(self, x: float, y: float) -> float:
+        if not (math.isfinite(x) and math.isfinite(y)):
+            raise ValueError(f"meridian convergence needs a finite UTM point, got ({x}, {y})")
+        u, v = x / self.cell_m, y / self.cell_m
+        i, j = math.floor(u), math.floor(v)
+        fu, fv = u - i, v - j
+        c = self._corner
+        return ((c(i, j) * (1.0 - fu) + c(i + 1, j) * fu) * (1.0 - fv)
+                + (c(i, j + 1) * (1.0 - fu) + c(i + 1, j + 1) * fu) * fv)
+
+
 def true_to_grid_yaw(yaw_true: float, gamma: float) -> float:
     """A yaw from true east (ENU, REP 103) [rad] -> a yaw from grid east [rad], wrapped."""
     return wrap_angle(yaw_true + gamma)

@@ -4,7 +4,7 @@ the Simulator with sinks (docs/recording.md).
 North (SPEC section 13). A message in a geographic frame follows its standard; one in the map frame
 follows the map. ``/imu/data`` (``sensor_msgs/Imu``) carries its orientation in ENU per REP 103:
 a yaw from TRUE east, ``yaw_true = yaw_grid - gamma`` with gamma the meridian convergence at the
-vehicle's position in the scenario's UTM zone (``sensors.gnss.ConvergenceGrid``; -0.32 deg at the
+vehicle's position in the scenario's UTM zone (``geo.ConvergenceGrid``; -0.32 deg at the
 DGIST campus, so a car heading grid east is recorded at +0.32 deg). ``/imu/rpy``
 (``geometry_msgs/Vector3Stamped``, our own topic) carries the IMU's yaw in the map's grid exactly
 as the simulator delivered it: replay of a simulator bag reads it and stays bit for bit (a
@@ -48,10 +48,10 @@ from hybridtrack.bags.messages import (
 )
 from hybridtrack.bags.png import encode_png, encode_slots, png_bound
 from hybridtrack.errors import HybridtrackError
-from hybridtrack.geo import grid_to_true_yaw
+from hybridtrack.geo import ConvergenceGrid, grid_to_true_yaw
 from hybridtrack.maps.geometry import SAMPLE_SPACING
 from hybridtrack.sensors.camera import CameraModel
-from hybridtrack.sensors.gnss import ConvergenceGrid, sim_time_of
+from hybridtrack.sensors.gnss import sim_time_of
 from hybridtrack.vehicle.models import Idx
 
 JPEG = [cv2.IMWRITE_JPEG_QUALITY, 92]  # a camera image (perception enet): lossy, as camera drivers send it

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from hybridtrack.geo import (
+    ConvergenceGrid,
     course_to_grid_yaw,
     grid_yaw_to_course,
     meridian_convergence,
@@ -16,7 +17,7 @@ from hybridtrack.geo import (
     wgs84_to_utm,
 )
 from hybridtrack.maps.scenario import GnssZone, build_scenario
-from hybridtrack.sensors.gnss import ConvergenceGrid, GnssConfig, SimulatedGnss, sim_time_of
+from hybridtrack.sensors.gnss import GnssConfig, SimulatedGnss, sim_time_of
 from hybridtrack.sensors.imu import ImuSample
 from hybridtrack.sensors.nmea import NmeaReader
 from hybridtrack.trackers.base import Observation
