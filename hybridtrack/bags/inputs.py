@@ -40,8 +40,10 @@ nmea_navsat_driver's (HDOP x EPE)^2, each on both diagonal entries, give sigma_h
 GBAS covers every ground-based correction, RTK fixed, RTK float and code DGPS alike; the sigma
 tells them apart: a fixed solution is 1-3 cm (SPEC section 3: 0.010 m + 1 ppm CEP), a float or
 code-differential one decimetres to metres, so 0.10 m separates them with margin. HDOP =
-sigma_h / 1.5 m is the convention our recorder writes (sigma = 1.5 m x HDOP), so a simulator bag's
-NavSatFix gives its HDOP back; an RTK fix's sigma gives an HDOP far below Table 2's 3, so a GBAS
+sigma_h / 1.5 m, a receiver's 1-sigma per unit of HDOP for a plain fix (a NavSatFix cannot carry
+both a quality and an HDOP: our recorder's, written as nmea_navsat_driver does with an EPE per
+quality, does not give its HDOP back, which its NMEA carries); an RTK fix's sigma gives an HDOP far
+below Table 2's 3, so a GBAS
 fix of a real RTK receiver with a small sigma is reliable for the observer. A fix whose covariance
 is UNKNOWN claims no HDOP: it gets 1.0, the dilution of an ideal geometry, so its status alone
 speaks (GBAS -> RTK fixed, reliable); 99.9 there would block a GBAS fix forever. A covariance
@@ -92,7 +94,7 @@ ROLES = {"gnss": "a GNSS fix", "imu": "an IMU", "camera": "a camera", "wheel": "
          "steering": "a driven steering"}
 
 RTK_SIGMA = 0.10  # [m] a GBAS fix with a horizontal sigma at or below this is RTK fixed (GGA 4)
-UERE = 1.5  # [m] HDOP = sigma_h / UERE (the recorder writes sigma = 1.5 m x HDOP)
+UERE = 1.5  # [m] HDOP = sigma_h / UERE, a plain fix's 1-sigma per unit of HDOP
 UNKNOWN_HDOP = 1.0  # [-] the HDOP of a fix that claims none (covariance UNKNOWN): its status alone speaks
 NO_HDOP = 99.9  # [-] no usable HDOP (as a GGA without one)
 QUATERNION_TOLERANCE = 1e-3  # [-] | |q| - 1 | beyond this: not a unit quaternion (float32 rounding is 1e-7)

@@ -81,13 +81,13 @@ def _jpeg(image: np.ndarray) -> bytes:
 
 def run_meta(sim) -> dict:
     """What replay needs to rebuild the run: the scenario (its name, file or map route), the seed,
-    the trackers, the clock."""
+    the trackers, the clock, the vehicle's name."""
     sc = sim.scenario
     ref = sc.map_ref or ({"builtin": sc.name} if sc.source.endswith("(built-in)")
                          else {"file": str(Path(sc.source).resolve())})
     return {"recorder": "hybridtrack sim", "scenario": sc.name, "scenario_ref": ref, "seed": sim.seed,
             "tracker": sim.label[id(sim.driver)], "shadows": [sim.label[id(t)] for t in sim.shadow_trackers],
-            "perception": sim.perception, "dt": sim.cfg.dt, "utm_zone": sc.utm_zone,
+            "perception": sim.perception, "dt": sim.cfg.dt, "utm_zone": sc.utm_zone, "vehicle": sim.vehicle.name,
             "map_origin_utm": [float(sc.hdmap.route.x[0]), float(sc.hdmap.route.y[0])]}
 
 

@@ -99,7 +99,8 @@ class ReplayResult:
     curvature_steer: np.ndarray = field(default_factory=lambda: np.zeros(0))  # [rad] the map's, per instant (nan)
     curvature_missing: str | None = None  # why there is no curvature baseline at all
     time_origin_ns: int = 0  # [ns] the ROS time of replay's t = 0 (0 for a simulator bag: its own clock)
-    vehicle: str = ""  # the vehicle's name (--vehicle)
+    vehicle: str = ""  # the vehicle's name (--vehicle, or the bag's)
+    vehicle_note: str | None = None  # where --vehicle is not the car the bag was recorded with
 
     def _cycles(self, name: str):
         """A tracker's cycles with a command and a driven steering before them: (commands,
@@ -156,7 +157,8 @@ class ReplayResult:
         return None
 
     def as_dict(self) -> dict:
-        out = {"bag": self.bag, "scenario": self.scenario, "vehicle": self.vehicle, "ticks": self.ticks,
+        out = {"bag": self.bag, "scenario": self.scenario, "vehicle": self.vehicle, "vehicle_note": self.vehicle_note,
+               "ticks": self.ticks,
                "topics_found": self.topics,
                "inputs": self.inputs, "counts": self.counts, "errors": self.errors, "not_run": self.not_run,
                "notes": self.notes, "driven_steering": bool(len(self.driven[0])),
@@ -247,7 +249,44 @@ def _open(path: Path, topics: Topics):
     if not types:
         reader.close()
         raise BagError(f"bag {path}: it has no topics")
+    if "vehicle" not in meta:  # another writer's bag (the comma2k19 import) names it in rosbag2's custom_data
+        car = _custom_data(path).get("hybridtrack.vehicle")
+        if car:
+            meta["vehicle"] = car
     return reader, types, meta
+
+
+def _custom_data(path: Path) -> dict:
+    """rosbag2's ``custom_data`` of a bag folder's metadata.yaml ({} where there is none)."""
+    import yaml
+
+    info = path / "metadata.yaml" if path.is_dir() else None
+    if info is None or not info.is_file():
+        return {}
+    try:
+        data = yaml.safe_load(info.read_text()) or {}
+    except (OSError, yaml.YAMLError) as exc:
+        raise BagError(f"bag {path}: {info.name} cannot be read ({exc})") from exc
+    custom = (data.get("rosbag2_bagfile_information") or {}).get("custom_data") or {}
+    return custom if isinstance(custom, dict) else {}
+
+
+def vehicle_of(meta: dict, given: VehicleParams | None) -> tuple[VehicleParams, str | None]:
+    """The vehicle to replay: ``given`` (--vehicle), else the one the bag was recorded with, else the
+    Ioniq; and a note where the given one is not the bag's."""
+    from hybridtrack.vehicle.files import load_vehicle, shipped_vehicles
+
+    recorded = meta.get("vehicle")
+    if given is not None:
+        note = (f"replayed with --vehicle {given.name}; the bag was recorded with {recorded}"
+                if recorded and recorded != given.name else None)
+        return given, note
+    if not recorded:
+        return IONIQ_ELECTRIC_2020, None
+    if recorded not in shipped_vehicles():
+        raise BagError(f"the bag was recorded with vehicle {recorded!r}, which is not shipped "
+                       f"(hybridtrack vehicles): give its file with --vehicle FILE.yaml")
+    return load_vehicle(recorded), None
 
 
 def _read(path: Path, reader, inputs: Inputs, keys: list[str]) -> list:
@@ -282,9 +321,12 @@ def scenario_of(meta: dict):
 
 
 def replay(bag: str | Path, trackers: list[str] | None = None, scenario=None, perception: str = "oracle",
-           topics: Topics = TOPICS, vehicle: VehicleParams = IONIQ_ELECTRIC_2020,
+           topics: Topics = TOPICS, vehicle: VehicleParams | None = None,
            choose: dict[str, str] | None = None) -> ReplayResult:
     """Run ``trackers`` (default: the recorded run's driver and shadows) open loop on the bag.
+
+    ``vehicle``: the car (None: the one the bag names, our recorder's run record or the comma2k19
+    import's ``custom_data``, else the Ioniq; ``vehicle_of``).
 
     ``scenario``: the map the GPS trackers follow (a Scenario, a name or a file); default: the one
     the bag says it was recorded on. ``topics``: the names tried first for each input (ours by
@@ -297,13 +339,14 @@ def replay(bag: str | Path, trackers: list[str] | None = None, scenario=None, pe
 
 
 def _replay(bag: str | Path, trackers: list[str] | None, scenario, perception: str, topics: Topics,
-            vehicle: VehicleParams, choose: dict[str, str]) -> ReplayResult:
+            vehicle: VehicleParams | None, choose: dict[str, str]) -> ReplayResult:
     from hybridtrack.maps.scenario import Scenario, load_scenario
     from hybridtrack.trackers.registry import make_tracker, resolve
 
     path = Path(bag)
     reader, types, meta = _open(path, topics)
     try:  # (one reader: opening a bag parses its type definitions)
+        vehicle, vehicle_note = vehicle_of(meta, vehicle)
         if scenario is None:
             scenario = scenario_of(meta)
         elif not isinstance(scenario, Scenario):
@@ -353,6 +396,7 @@ def _replay(bag: str | Path, trackers: list[str] | None, scenario, perception: s
         switches={n: [sw for sw in getattr(t, "switches", []) if sw["from"] is not None]
                   for n, t in run.items() if hasattr(t, "switches")},
         counts=drive.counts, errors=drive.errors, not_run=not_run, notes=notes, vehicle=vehicle.name,
+        vehicle_note=vehicle_note,
         inputs={k: f"{inputs.topics[k]} ({inputs.found_by[k]})" for k in keys if k in inputs.topics},
         tick_t=np.asarray(drive.tick_t), curvature_steer=np.asarray(drive.curvature),
         curvature_missing=None if hdmap is not None else "no map (--scenario or --map)",

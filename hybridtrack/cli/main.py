@@ -291,8 +291,11 @@ def replay(
             raise HybridtrackError(f"--topic must be KEY=NAME with KEY one of {', '.join(KEYS)}, got {item!r}")
         choose[key] = name
     sc = _map_scenario(scenario, map_file, route, need=False)
-    result = run_replay(log, tracker, sc, perception, choose=choose, vehicle=_vehicle(vehicle))
+    result = run_replay(log, tracker, sc, perception, choose=choose,
+                        vehicle=_vehicle(vehicle) if vehicle is not None else None)
     console.print(replay_table(result))
+    console.print(f"vehicle: {result.vehicle}" + (f" [yellow]({result.vehicle_note})[/yellow]"
+                                                  if result.vehicle_note else ""))
     for kind, n in result.counts.items():
         if n:
             console.print(f"[yellow]{kind}:[/yellow] {n}")

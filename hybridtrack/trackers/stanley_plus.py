@@ -52,7 +52,7 @@ at 100 km/h the car's heading answers the steering in L / v = 0.1 s, so any erro
 steered one to one. While the fix is RTK fixed, ``damping`` weighs the heading error (about its steady
 state on a curve, the rear tyres' slip angle g_r (v^2 kappa - g sin(bank)), which keeps its weight)
 k_psi = min(1, 2 zeta sqrt(k L / v)), which keeps the loop's damping ratio at zeta + k / (2 omega), at
-least zeta, and leaves the weight 1 below v = 4 zeta^2 k L (5 km/h for zeta = 0.5 with k_rtk on the
+least zeta, and leaves the weight 1 below v = 4 zeta^2 k L (6.8 km/h for zeta = 0.5 with k_rtk on the
 Ioniq); the kinematic feedforward and the cross-track term keep their weights, so a curve is held as
 before. With RTK float or worse the weight stays 1: the position then wanders by decimetres, and the
 heading is the better of the two to steer on. zeta = 0.5 (``ONE_GAIN``, the hybrid's row: 1.0) is the

@@ -1,5 +1,6 @@
 """The vehicle: parameters, models (kinematic and dynamic single track), steering actuator. Vehicle
-files (YAML) are read by ``hybridtrack.vehicle.files`` (not imported here: it needs PyYAML)."""
+files (YAML) are read by ``hybridtrack.vehicle.files`` (imported where a file is read, not here: the
+trackers import this package and stay light)."""
 
 from hybridtrack.vehicle.actuator import SteeringActuator
 from hybridtrack.vehicle.models import DynamicSingleTrack, KinematicBicycle, VehicleModel, make_model

@@ -37,7 +37,8 @@ def drives(tmp_path_factory):
         if style == "standard":
             _, route = from_track(bag, out / "comma.osm")
             road = lanelet_scenario(out / "comma.osm", *route)
-        results[style] = replay(bag, TRACKERS, road, vehicle=car)
+        # the autoware-style bag replays without --vehicle: the RAV4 the import named in its custom_data
+        results[style] = replay(bag, TRACKERS, road, vehicle=car if style == "standard" else None)
     return results
 
 
@@ -58,6 +59,7 @@ def test_every_tracker_steers_like_the_driver_at_least_as_well_as_steering_strai
 
 def test_another_stacks_recording_of_the_drive_gives_the_same_figures(drives):
     a, b = drives["standard"], drives["autoware"]
+    assert a.vehicle == b.vehicle == "toyota-rav4-2017" and a.vehicle_note is None
     assert b.inputs["wheel"].startswith("/vehicle/status/velocity_status")  # VelocityReport, found by type
     for name in TRACKERS:
         ca, cb = a.comparison(name), b.comparison(name)

@@ -402,3 +402,16 @@ def test_bad_samples_are_counted_and_not_used(tmp_path, drive, probes):
                                        r"quaternion"):
         replay(write_bag(tmp_path / "nan", drive, duration=3.0, all_nan_quaternions=True), ["pp-gps"],
                scenario="steep_curve")
+
+
+def test_the_vehicle_is_the_bags_unless_given():
+    from hybridtrack.bags.replay import vehicle_of
+    from hybridtrack.vehicle.params import IONIQ_ELECTRIC_2020
+
+    assert vehicle_of({}, None) == (IONIQ_ELECTRIC_2020, None)
+    car, note = vehicle_of({"vehicle": "toyota-rav4-2017"}, None)
+    assert car.name == "toyota-rav4-2017" and note is None
+    car, note = vehicle_of({"vehicle": "toyota-rav4-2017"}, IONIQ_ELECTRIC_2020)
+    assert car is IONIQ_ELECTRIC_2020 and "recorded with toyota-rav4-2017" in note
+    with pytest.raises(BagError, match="not shipped.*--vehicle FILE"):
+        vehicle_of({"vehicle": "my-own-car"}, None)
