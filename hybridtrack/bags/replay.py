@@ -63,6 +63,7 @@ __all__ = ["KEYS", "BagError", "ReplayResult", "TrackerTrace", "replay", "scenar
 
 DECODE_AHEAD = 6  # camera frames decoded ahead of their use
 DECODERS = 2  # threads decoding them (the decoding is as long as the rest of a replay)
+CLOCK_GAP_NS = 10_000_000_000  # [ns] a first header stamp further than this from its log time: another clock
 JUMP = 0.5  # [s] a gap between vehicle-bus messages longer than this is counted as a jump in time
 SENSOR, BUS, DRIVEN = 0, 1, 2  # the order of messages with the same log time
 BASELINE_FIX_AGE = 1.0  # [s] an older fix places the car nowhere for the curvature baseline
@@ -525,10 +526,14 @@ class _Drive:
         self.ours = (self.perception != "enet" and bool(self.images)
                      and decode_png(bytes(events[self.images[0]][5].data)) is not None)
         try:
-            for k, (_, _, _, key, kind, msg) in enumerate(events):
+            for k, (log_ns, _, _, key, kind, msg) in enumerate(events):
                 ns = stamp_ns(msg)
                 if ns is None:
                     continue
+                if key not in self.last_stamp and abs(ns - log_ns) > CLOCK_GAP_NS:
+                    raise BagError(f"{self.inputs.topics[key]}'s header stamps are on another clock than "
+                                   f"its log times ({(ns - log_ns) * 1e-9:+.1f} s at its first message; a stamp left "
+                                   f"at 0, or a device's boot clock): they cannot be measurement times")
                 if ns < self.last_stamp.get(key, -1):
                     self.counts["out of order"] += 1  # not newer than what is held: not used
                     continue

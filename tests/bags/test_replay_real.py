@@ -415,3 +415,11 @@ def test_the_vehicle_is_the_bags_unless_given():
     assert car is IONIQ_ELECTRIC_2020 and "recorded with toyota-rav4-2017" in note
     with pytest.raises(BagError, match="not shipped.*--vehicle FILE"):
         vehicle_of({"vehicle": "my-own-car"}, None)
+
+
+def test_header_stamps_on_another_clock_are_refused(tmp_path, drive):
+    """A topic whose header stamps are far from its log times (a stamp left at 0, a device's boot
+    clock) cannot give measurement times: an error naming the topic, not a drive on a wrong clock."""
+    bag = write_bag(tmp_path / "clock", drive, duration=2.0, fix_lag=20.0)
+    with pytest.raises(BagError, match=r"/sensing/gnss/fix's header stamps are on another clock"):
+        replay(bag, ["pp-gps"], scenario="steep_curve")
