@@ -265,12 +265,12 @@ def test_hybrid_slows_for_the_curve_a_derated_steering_cannot_take_at_speed_and_
 
 def test_hybrid_finds_a_longer_steering_dead_time_and_steers_from_where_the_car_will_be():
     # 0.2 s more dead time on the shuttle's fast stretch (80-100 km/h, banked curves): without the
-    # monitor pp-vision's weave grows until the car leaves its lane; with it the dead time is found
-    # from the measured steering angle and the trackers steer from the pose the car reaches when their
-    # command takes effect
+    # monitor pp-vision's weave grows past a metre (the hybrid's damped Stanley row then holds the
+    # lane); with it the dead time is found from the measured steering angle and the trackers steer
+    # from the pose the car reaches when their command takes effect
     faults = [Fault("actuator_delay", 200.0, 30.0, 0.2)]
     hdmap = load_scenario("shuttle").hdmap
-    found = {}
+    found, weave = {}, {}
     for monitor in (True, False):
         hybrid = make_hybrid(IONIQ_ELECTRIC_2020, hdmap, replace(IMPROVED, actuator_monitor=monitor))
         sim = Simulator("shuttle", hybrid, 0, faults=faults)
@@ -278,6 +278,9 @@ def test_hybrid_finds_a_longer_steering_dead_time_and_steers_from_where_the_car_
         while sim.step() and sim.tick * sim.cfg.dt < 233.0:
             if monitor and sim.tick * sim.cfg.dt >= 200.0:
                 found[monitor].append(hybrid.actuator.extra)
-        assert sim.success is monitor
+        rec = sim.recorder.arrays()
+        weave[monitor] = np.abs(rec["lateral"][(rec["t"] >= 200.0) & (rec["t"] <= 233.0)]).max()
+        assert sim.success or not monitor
+    assert weave[True] < 0.5 < 0.8 < weave[False]  # [m] the largest offset from the lane centre under the fault
     extra = np.array(found[True])  # each tick from the onset: found within 1 s and kept while the fault lasts
     assert np.all(extra[100:3000] == 0.2)
