@@ -91,7 +91,7 @@ class ReplayResult:
     traces: dict[str, TrackerTrace]  # the trackers that ran
     driven: tuple[np.ndarray, np.ndarray]  # (t, steer) of the recorded steering, when the bag has it
     switches: dict[str, list]
-    counts: dict[str, int]  # what was skipped or out of order, by kind
+    counts: dict[str, int]  # what was skipped or out of order, by kind (and topic, where one topic had it)
     errors: dict[str, str] = field(default_factory=dict)  # a tracker that raised: its error
     not_run: dict[str, str] = field(default_factory=dict)  # a tracker not run: what it lacks
     notes: dict[str, str] = field(default_factory=dict)  # a tracker run without an input it can do without
@@ -493,8 +493,7 @@ class _Drive:
         self.driven_t, self.driven_s, self.driven = [], [], 0.0
         self.tick_t, self.curvature = [], []
         self.s_hint: float | None = None
-        self.counts = {"camera images undecodable": 0, "nmea rejected": 0, "time jumps": 0, "out of order": 0,
-                       "non-finite values": 0}
+        self.counts = {"camera images undecodable": 0, "nmea rejected": 0, "time jumps": 0}  # + per topic, as met
         self.last_stamp: dict[str, int] = {}
         self.last_bus = None
         self.errors: dict[str, str] = {}
@@ -535,7 +534,7 @@ class _Drive:
                                    f"its log times ({(ns - log_ns) * 1e-9:+.1f} s at its first message; a stamp left "
                                    f"at 0, or a device's boot clock): they cannot be measurement times")
                 if ns < self.last_stamp.get(key, -1):
-                    self.counts["out of order"] += 1  # not newer than what is held: not used
+                    self.count(f"out of order on {self.inputs.topics[key]}")  # not newer than what is held: not used
                     continue
                 self.last_stamp[key] = ns
                 self.handlers[key](k, kind, msg, ns)
@@ -580,7 +579,7 @@ class _Drive:
             self.count("imu orientations not a unit quaternion")
             return
         if not math.isfinite(rate):
-            self.counts["non-finite values"] += 1
+            self.count(f"non-finite values on {self.inputs.topics['imu']}")
             return
         if self.gamma is None:
             self.count("imu samples before a position (no meridian convergence)")
@@ -626,7 +625,7 @@ class _Drive:
     def on_steering(self, k: int, kind: str, msg, ns: int) -> None:
         steer = driven_steer(msg, kind)
         if not math.isfinite(steer):
-            self.counts["non-finite values"] += 1
+            self.count(f"non-finite values on {self.inputs.topics['steering']}")
             return
         self.driven = steer
         self.driven_t.append(self.time(_stamp(msg)))
@@ -637,8 +636,8 @@ class _Drive:
         t = self.time(msg.header.stamp)
         speed = wheel_speed(msg, kind)
         self.ticks += 1
-        if not math.isfinite(speed):
-            self.counts["non-finite values"] += 1  # the trackers refuse it: no command this cycle
+        if not math.isfinite(speed):  # the trackers refuse it: no command this cycle
+            self.count(f"non-finite values on {self.inputs.topics['wheel']}")
         if self.last_bus is not None and t - self.last_bus > JUMP:
             self.counts["time jumps"] += 1
         self.last_bus = t

@@ -277,7 +277,7 @@ def test_messages_out_of_order_and_jumps_in_time_are_counted(tmp_path):
             stamp_t = 0.02 if k == 2 else t  # and one header stamp behind its predecessor
             w.write(wheel, round(t * 1e9), Cdr().header(stamp_t, "base_link").floats(5.0, 0, 0, 0, 0, 0).bytes())
     out = replay(path, ["stanley-gps"], scenario="straight")  # the stamp that goes back is not a control instant
-    assert out.ticks == 4 and out.counts["time jumps"] == 1 and out.counts["out of order"] == 1
+    assert out.ticks == 4 and out.counts["time jumps"] == 1 and out.counts["out of order on /vehicle/wheel_speed"] == 1
     assert all(math.isnan(s) for s in out.traces["stanley-gps"].steer)  # no GNSS in this bag: no command
 
 

@@ -389,7 +389,7 @@ def test_bad_samples_are_counted_and_not_used(tmp_path, drive, probes):
     res = replay(bag, ["probe-imu"], scenario="steep_curve")
     c = res.counts
     assert (c["imu orientations not a unit quaternion"], c["NavSatFix position not finite"], c["NavSatFix NO_FIX"],
-            c["out of order"]) == (1, 1, 1, 1)
+            c["out of order on /sensing/gnss/fix"]) == (1, 1, 1, 1)
     seen = probes["probe-imu"]
     assert all(math.isfinite(o.imu.yaw) for o in seen if o.imu is not None)
     assert not any(o.imu is not None and abs(o.imu.stamp - 1.0) < 1e-6 for o in seen)  # the bad sample
