@@ -83,6 +83,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hybridtrack.bags.inputs import QUATERNION_TOLERANCE
 from hybridtrack.errors import HybridtrackError
 
 VEHICLE = "toyota-rav4-2017"  # the shipped vehicle file of the car (its steering ratio; replay --vehicle)
@@ -92,7 +93,6 @@ WEEK = 604800  # [s]
 # 2015-07-01 and 2017-01-01 (none since; IERS Bulletin C)
 LEAP_SECONDS = ((1025136015.0, 16), (1119744016.0, 17), (1167264017.0, 18))
 CLOCK_TOLERANCE = 1e-3  # [s] the boot clock's offset to UTC must hold within this over the segment
-QUATERNION_TOLERANCE = 1e-3  # |norm - 1| of an orientation quaternion at most
 MOUNT_SPEED = 5.0  # [m/s] the device's mount is estimated from the poses at this speed or faster
 MOUNT_MIN_SAMPLES = 100  # poses at least (5 s at 20 Hz), else no mount is taken out
 LAIKA_SIGMA = (0.1, 0.1, 0.2)  # [m] east, north, up: the dataset's "decimetre level"

@@ -203,9 +203,14 @@ def _find(path, key: str, types: dict[str, str], names: Topics, chosen: dict[str
     return (candidates[0], "type") if candidates else (None, "type")
 
 
+def stamp_of(msg):
+    """The message's header stamp (a SteeringReport's bare stamp), a builtin_interfaces/Time; None without one."""
+    return getattr(getattr(msg, "header", None), "stamp", None) or getattr(msg, "stamp", None)
+
+
 def stamp_ns(msg) -> int | None:
     """The message's header stamp (a SteeringReport's bare stamp) [ns], None without one."""
-    st = getattr(getattr(msg, "header", None), "stamp", None) or getattr(msg, "stamp", None)
+    st = stamp_of(msg)
     return None if st is None else st.sec * 1_000_000_000 + st.nanosec
 
 

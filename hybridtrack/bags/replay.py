@@ -47,6 +47,7 @@ from hybridtrack.bags.inputs import (
     imu_orientation,
     navsat_fix,
     stamp_ns,
+    stamp_of,
     wheel_speed,
 )
 from hybridtrack.bags.messages import TOPICS, Topics, seconds
@@ -628,7 +629,7 @@ class _Drive:
             self.count(f"non-finite values on {self.inputs.topics['steering']}")
             return
         self.driven = steer
-        self.driven_t.append(self.time(_stamp(msg)))
+        self.driven_t.append(self.time(stamp_of(msg)))
         self.driven_s.append(steer)
 
     # --- a control instant ---
@@ -693,6 +694,3 @@ class _Drive:
         return math.atan(self.vehicle.wheelbase * float(hdmap.route.kappa[hdmap.index(s)]))
 
 
-def _stamp(msg):
-    """A message's header stamp, or a SteeringReport's bare stamp."""
-    return getattr(getattr(msg, "header", None), "stamp", None) or msg.stamp

@@ -216,7 +216,9 @@ class StanleyPlusGps(MapFollower):
             # replaced by the kinematic angle atan(L kappa) for the rear axle on the path, averaged over the window
             # around the station it reaches in ``preview``: the swing between two arcs starts early
             s_r, speed = station + ahead, v if v > 0.0 else 0.0
-            implicit = wrap_angle(path_yaw - float(hd.route.yaw[hd.index(s_r)]))
+            i_r = hd.index(s_r)
+            yaw_r = float(hd.route.yaw[i_r])  # the path's at the rear axle's station
+            implicit = wrap_angle(path_yaw - yaw_r)
             half = 0.5 * speed * p.window
             kin = self._kin_mean(s_r + speed * p.preview, half)
             if p.swing_preview:  # the swing to the steering previewed, at the rate limit, after the actuator's delay
@@ -228,9 +230,8 @@ class StanleyPlusGps(MapFollower):
             if rtk and p.damping is not None and speed > 0.0:  # the rear axle's heading error, weighed for damping
                 k_psi = 2.0 * p.damping * math.sqrt(k * L / speed)
                 if k_psi < 1.0:  # (about its steady state on the curve: the heading the rear tyres' slip turns in)
-                    i_r = hd.index(s_r)
                     steady = -rear_slip(self._rear_slip, speed, speed * float(hd.route.kappa[i_r]), float(hd.bank[i_r]))
-                    delta += (k_psi - 1.0) * (wrap_angle(float(hd.route.yaw[i_r]) - yaw_p) - steady)
+                    delta += (k_psi - 1.0) * (wrap_angle(yaw_r - yaw_p) - steady)
         lim = veh.max_steer
         self._steer = lim if delta > lim else -lim if delta < -lim else delta
         return self._steer

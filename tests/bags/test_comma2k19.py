@@ -207,6 +207,13 @@ def _save(folder: Path, rel: str, array) -> None:
         np.save(f, np.asarray(array, dtype=float))
 
 
+def _tamper(folder: Path, rel: str, index, value) -> None:
+    """The array at ``rel`` with ``a[index] = value`` (``value(a)`` where it is callable), saved back."""
+    a = np.load(folder / rel)
+    a[index] = value(a) if callable(value) else value
+    _save(folder, rel, a)
+
+
 def _synthetic(folder: Path, seconds_: float = 10.0) -> Path:
     """A car driving due north at 10 m/s, level, near the example drive (37.72 N, 122.47 W),
     the device turned 1 deg to the left of the car and pitched 2 deg down."""
@@ -297,30 +304,19 @@ def test_arrays_of_different_lengths_are_named(tmp_path):
 
 def test_bad_values_are_refused_or_counted(tmp_path):
     seg = _synthetic(tmp_path / "seg", 2.0)
-    rel = "processed_log/IMU/gyro/value"
-    g = np.load(seg / rel)
-    g[5, 2] = np.nan
-    _save(seg, rel, g)
+    _tamper(seg, "processed_log/IMU/gyro/value", (5, 2), np.nan)
     report = import_segment(seg, tmp_path / "bag")
     assert report.skipped["gyro: samples with a non-finite value"] == 1
-    rel = "processed_log/CAN/speed/t"
-    t = np.load(seg / rel)
-    t[7] = t[5]
-    _save(seg, rel, t)
+    _tamper(seg, "processed_log/CAN/speed/t", 7, lambda t: t[5])
     with pytest.raises(Comma2k19Error, match="speed/t: the time does not increase at sample 7"):
         import_segment(seg, tmp_path / "bag")
     seg = _synthetic(tmp_path / "seg2", 2.0)
-    rel = "global_pose/frame_orientations"
-    q = np.load(seg / rel)
-    q[3] *= 1.01
-    _save(seg, rel, q)
+    _tamper(seg, "global_pose/frame_orientations", 3, lambda q: q[3] * 1.01)
     with pytest.raises(Comma2k19Error, match="frame_orientations: sample 3 is not a unit quaternion"):
         import_segment(seg, tmp_path / "bag")
     seg = _synthetic(tmp_path / "seg3", 2.0)
-    rel = "global_pose/frame_gps_times"
-    g = np.load(seg / rel)
-    g[10:, 1] += 0.5  # the GPS clock jumps against the boot clock
-    _save(seg, rel, g)
+    # the GPS clock jumps against the boot clock
+    _tamper(seg, "global_pose/frame_gps_times", np.s_[10:, 1], lambda g: g[10:, 1] + 0.5)
     with pytest.raises(Comma2k19Error, match="frame_gps_times and frame_times disagree"):
         import_segment(seg, tmp_path / "bag")
     with pytest.raises(Comma2k19Error, match="no such folder"):

@@ -39,17 +39,23 @@ def test_four_point_form_gives_the_same_homography():
     assert proc.visible_rows == TV.size  # no camera model: the whole top view is warped
 
 
-def test_straight_lane_is_parallel_and_at_its_width_in_the_top_view():
+def ego_lane_widths_px(camera: CameraModel, rows: range) -> np.ndarray:
+    """[px] the distance between the two ego lines (labels 2 and 3) on the top view's ``rows``, where
+    both show, of the oracle's labels of the straight at s = 60 m seen through ``camera``."""
     hd = load_scenario("straight").hdmap
     r, i = hd.route, hd.index(60.0)
-    labels = OracleSegmenter(CAM, hd).render(0.0, r.x[i], r.y[i], r.yaw[i], 60.0, 0.0).labels
-    top = LaneProcessor(CAM).warp(labels)
+    labels = OracleSegmenter(camera, hd).render(0.0, r.x[i], r.y[i], r.yaw[i], 60.0, 0.0).labels
+    top = LaneProcessor(camera).warp(labels)
     widths = []
-    for v in range(20, 240, 10):
+    for v in rows:
         left, right = np.flatnonzero(top[v] == 2), np.flatnonzero(top[v] == 3)
         if left.size and right.size:
             widths.append(right.mean() - left.mean())
-    widths = np.array(widths)
+    return np.array(widths)
+
+
+def test_straight_lane_is_parallel_and_at_its_width_in_the_top_view():
+    widths = ego_lane_widths_px(CAM, range(20, 240, 10))
     assert len(widths) > 15
     assert np.allclose(widths * TV.sy, 3.5, atol=0.08)  # 3.5 m lane at 0.04 m/px
     assert np.ptp(widths) * TV.sy < 0.12  # parallel, not converging to a vanishing point

@@ -24,6 +24,7 @@ from hybridtrack.sensors.camera import CameraFaults, CameraModel
 from hybridtrack.sensors.oracle import OracleSegmenter
 from hybridtrack.vehicle import IONIQ_ELECTRIC_2020
 from hybridtrack.vehicle.files import load_vehicle
+from tests.lanes.test_topview import ego_lane_widths_px
 
 RAV4 = load_vehicle("toyota-rav4-2017")
 CAM = CameraModel.from_vehicle(RAV4)
@@ -54,14 +55,9 @@ def test_the_oracle_and_the_top_view_follow_the_rav4_camera():
     r, i = hd.route, hd.index(60.0)
     labels = OracleSegmenter(CAM, hd).render(0.0, r.x[i], r.y[i], r.yaw[i], 60.0, 0.0).labels
     assert labels.shape == (874, 1164)
-    top = LaneProcessor(CAM).warp(labels)
-    widths = []
-    for v in range(20, 230, 10):
-        left, right = np.flatnonzero(top[v] == 2), np.flatnonzero(top[v] == 3)
-        if left.size and right.size:
-            widths.append(right.mean() - left.mean())
+    widths = ego_lane_widths_px(CAM, range(20, 230, 10))
     assert len(widths) > 15
-    assert np.allclose(np.array(widths) * TopView().sy, 3.5, atol=0.08)  # the 3.5 m lane, parallel
+    assert np.allclose(widths * TopView().sy, 3.5, atol=0.08)  # the 3.5 m lane, parallel
     with pytest.raises(LaneImageError, match=r"must be 1640 x 590 \(W x H, the camera's\), got 1164 x 874"):
         LaneProcessor(IONIQ).process(labels)
     res = LaneProcessor(CAM).process(labels)
